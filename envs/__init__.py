@@ -54,3 +54,19 @@ def resolve(name: str) -> EnvEntry:
 def make(name: str, **kwargs) -> gym.Env:
     """Create an environment (unwrapped: the contract's own step/reset, no TimeLimit wrapper needed)."""
     return gym.make(resolve(name).env_id, disable_env_checker=True, **kwargs).unwrapped
+
+
+def describe(name: str) -> dict:
+    """Shapes and constants of an environment (instantiates it once)."""
+    entry = resolve(name)
+    env = make(entry.name)
+    try:
+        spaces = env.observation_space
+        return {
+            "name": entry.name, "id": entry.env_id,
+            "observation_shape": list(spaces["observation"].shape), "goal_shape": list(spaces["desired_goal"].shape),
+            "action_shape": list(env.action_space.shape), "delta": float(env.delta), "c": int(env.c),
+            "horizon": int(env.horizon), "n_substeps": int(env.n_substeps), "task": env.task,
+        }
+    finally:
+        env.close()

@@ -1,0 +1,127 @@
+"""Expert rollouts into crash-safe demo files (`pear collect`)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+import pear.envs
+from pear.data.hdf5 import OBS_KEYS, DemoWriter, Episode
+from pear.errors import Interrupted, UsageError
+from pear.experts import Expert, make_expert
+
+
+def rollout(env: Any, expert: Expert, *, split: str, index: int, seed: int) -> Episode:
+    """Run one expert episode from configuration (split, index) and record everything for replay."""
+    obs, _ = env.reset(seed=seed, options={"split": split, "index": index})
+    expert.reset(env, obs)
+    rows: dict[str, list] = {k: [] for k in ("actions", "rewards", "successes", "states")}
+    obs_rows: dict[str, list] = {k: [] for k in OBS_KEYS}
+    next_rows: dict[str, list] = {k: [] for k in OBS_KEYS}
+    info: dict[str, Any] = {"is_success": False, "unstable": False}
+    truncated = False
+    while not truncated:
+        action = np.asarray(expert.act(obs), dtype=np.float32)
+        rows["states"].append(env.get_state())
+        for k in OBS_KEYS:
+            obs_rows[k].append(obs[k])
+        obs, reward, _, truncated, info = env.step(action)
+        for k in OBS_KEYS:
+            next_rows[k].append(obs[k])
+        rows["actions"].append(action)
+        rows["rewards"].append(reward)
+        rows["successes"].append(info["is_success"])
+    n = len(rows["actions"])
+    dones = np.zeros(n, dtype=np.uint8)
+    dones[-1] = 1
+    return Episode(
+        obs={k: np.stack(v) for k, v in obs_rows.items()},
+        next_obs={k: np.stack(v) for k, v in next_rows.items()},
+        actions=np.stack(rows["actions"]), rewards=np.asarray(rows["rewards"]), dones=dones,
+        successes=np.asarray(rows["successes"], dtype=np.uint8), states=np.stack(rows["states"]),
+        success=bool(info["is_success"]), split=split, config_index=index, seed=seed,
+        env_id=env.spec.id if env.spec else "", unstable=bool(info.get("unstable", False)),
+    )
+
+
+def attempt_plan(seed: int, attempt: int, pool_size: int = 100) -> tuple[int, int]:
+    """(configuration index, reset seed) of attempt number ``attempt``: a fixed function of the seed,
+    so that a resumed collection continues exactly where the killed one stopped."""
+    order = np.random.default_rng([seed, 1]).permutation(pool_size)
+    return int(order[attempt % pool_size]), seed * 1_000_003 + attempt
+
+
+@dataclass
+class CollectResult:
+    path: str
+    env_id: str
+    kept: int
+    attempts: int
+    successful_attempts: int
+    unstable: int
+    steps: int
+    wall_s: float
+
+    @property
+    def expert_success_rate(self) -> float:
+        return self.successful_attempts / self.attempts if self.attempts else 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["expert_success_rate"] = self.expert_success_rate
+        d["steps_per_s"] = self.steps / self.wall_s if self.wall_s else 0.0
+        return d
+
+
+def collect(env_name: str, episodes: int, out: str | Path, *, seed: int = 0, split: str = "train",
+            keep_failed: bool = False, resume: bool = False, overwrite: bool = False,
+            env_kwargs: dict[str, Any] | None = None, max_attempts: int | None = None,
+            progress: Callable[[int, int], None] | None = None) -> CollectResult:
+    """Collect ``episodes`` expert demos (successful ones only unless ``keep_failed``) into ``out``.
+
+    Attempts follow :func:`attempt_plan`; stops after ``max_attempts`` (default 3 x episodes).
+    Unstable episodes (MuJoCo blow-ups) are never kept. ``progress(kept, attempts)`` is called after
+    each committed attempt.
+    """
+    if episodes < 1:
+        raise UsageError(f"--episodes must be at least 1, got {episodes}")
+    entry = pear.envs.resolve(env_name)
+    env_kwargs = dict(env_kwargs or {})
+    env = pear.envs.make(entry.name, **env_kwargs)
+    expert = make_expert(entry.name)
+    env_args = {"env_name": entry.name, "env_id": entry.env_id, "env_kwargs": env_kwargs, "type": "pear",
+                "split": split, "collect_seed": seed, "expert": type(expert).__name__}
+    max_attempts = max_attempts or 3 * episodes
+    t0 = time.perf_counter()
+    successful = unstable = steps = 0
+    try:
+        with DemoWriter(out, env_args, resume=resume, overwrite=overwrite) as writer:
+            successful = writer.num_demos if not keep_failed else _count_successes(writer)
+            while writer.num_demos < episodes and writer.attempts < max_attempts:
+                index, ep_seed = attempt_plan(seed, writer.attempts)
+                ep = rollout(env, expert, split=split, index=index, seed=ep_seed)
+                successful += int(ep.success and not ep.unstable)
+                unstable += int(ep.unstable)
+                keep = not ep.unstable and (ep.success or keep_failed)
+                steps += len(ep)
+                writer.append(ep if keep else None)
+                if progress:
+                    progress(writer.num_demos, writer.attempts)
+            if writer.num_demos >= episodes:
+                writer.mark_complete()
+            kept, attempts = writer.num_demos, writer.attempts
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted; every completed episode is saved in {out} (continue with --resume)") from None
+    finally:
+        env.close()
+    return CollectResult(str(out), entry.env_id, kept, attempts, successful, unstable, steps,
+                         time.perf_counter() - t0)
+
+
+def _count_successes(writer: DemoWriter) -> int:
+    return sum(int(writer.data[n].attrs["success"]) for n in writer.data if n.startswith("demo_")
+               and writer.data[n].attrs.get("committed", 0))

@@ -1,0 +1,3 @@
+from pear_cli.app import main
+
+main()

@@ -1,0 +1,58 @@
+"""`pear collect`: scripted-expert demonstrations into a crash-safe HDF5 file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.table import Table
+
+from pear.errors import PearError
+
+from pear_cli.common import err_console, parse_sets, print_json, progress_bar
+
+
+def register(app: typer.Typer) -> None:
+    app.command("collect")(collect)
+
+
+def collect(
+    env: str = typer.Option(..., "--env", help="Environment short name or id (see `pear envs`)."),
+    episodes: int = typer.Option(100, "--episodes", "-n", help="Number of demos to keep."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output HDF5 file [default: data/<env>_demos.h5]."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the attempt plan (configuration order, reset seeds)."),
+    split: str = typer.Option("train", "--split", help="Configuration split the expert runs on: train, valid or test."),
+    keep_failed: bool = typer.Option(False, "--keep-failed", help="Also keep episodes where the expert failed."),
+    resume: bool = typer.Option(False, "--resume", help="Continue an interrupted file (same env, kwargs, seed, split)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing output file."),
+    max_attempts: Optional[int] = typer.Option(None, "--max-attempts", help="Stop after this many expert attempts [default: 3 x episodes]."),
+    env_set: Optional[list[str]] = typer.Option(None, "--set", help="Environment constructor option key=value (repeatable)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON (no progress bar)."),
+) -> None:
+    """Run the environment's scripted expert and write demonstrations (robomimic-layout HDF5)."""
+    import pear.collect
+    import pear.envs
+
+    entry = pear.envs.resolve(env)
+    out = out or Path("data") / f"{entry.name}_demos.h5"
+    with progress_bar(disable=as_json) as bar:
+        task = bar.add_task(f"collect {entry.name}", total=episodes, note="")
+
+        def on_progress(kept: int, attempts: int) -> None:
+            bar.update(task, completed=kept, note=f"{attempts} attempts")
+
+        result = pear.collect.collect(entry.name, episodes, out, seed=seed, split=split, keep_failed=keep_failed,
+                                      resume=resume, overwrite=overwrite, env_kwargs=parse_sets(env_set),
+                                      max_attempts=max_attempts, progress=on_progress)
+    summary = result.to_dict()
+    if as_json:
+        print_json(summary)
+    else:
+        table = Table(title=f"collected {result.env_id} -> {out}", show_header=False)
+        for key in ("kept", "attempts", "expert_success_rate", "unstable", "steps", "wall_s", "steps_per_s"):
+            v = summary[key]
+            table.add_row(key, f"{v:.3f}" if isinstance(v, float) else str(v))
+        err_console.print(table)
+    if result.kept < episodes:
+        raise PearError(f"only {result.kept} of {episodes} demos after {result.attempts} attempts (file is valid)")
