@@ -1,0 +1,104 @@
+"""The goal-environment contract, run over every registered environment."""
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import pear.envs
+
+ENV_NAMES = sorted(pear.envs.REGISTRY)
+
+
+@pytest.fixture(scope="module", params=ENV_NAMES)
+def env(request):
+    e = pear.envs.make(request.param)
+    yield e
+    e.close()
+
+
+def rollout(env, seed, n, options=None):
+    obs, _ = env.reset(seed=seed, options=options)
+    rng = np.random.default_rng(seed)
+    traj = [obs["observation"]]
+    for _ in range(n):
+        obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+        traj.append(obs["observation"])
+        if term or trunc:
+            break
+    return np.stack(traj)
+
+
+def test_registered_with_versioned_id(env):
+    assert env.spec.id in gym.registry and env.spec.id.startswith("pear/") and env.spec.id.endswith("-v0")
+
+
+def test_gymnasium_check_env(env):
+    check_env(env, skip_render_check=True)
+
+
+def test_dict_observation_and_vectorised_reward(env):
+    obs, info = env.reset(seed=3, options={"split": "valid", "index": 7})
+    assert set(obs) == {"observation", "achieved_goal", "desired_goal"}
+    assert env.observation_space.contains(obs)
+    assert info["split"] == "valid" and info["index"] == 7 and "is_success" in info
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    assert reward == env.compute_reward(obs["achieved_goal"], obs["desired_goal"], info)
+    assert info["is_success"] == (reward == 0.0) and not terminated
+    batch_a = np.stack([obs["achieved_goal"], obs["desired_goal"]])
+    batch_d = np.stack([obs["desired_goal"], obs["desired_goal"]])
+    r = env.compute_reward(batch_a, batch_d, {})
+    assert r.shape == (2,) and r[1] == 0.0
+
+
+def test_same_seed_same_trajectory(env):
+    a = rollout(env, seed=11, n=8)
+    b = rollout(env, seed=11, n=8)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_explicit_configuration_is_reproducible(env):
+    a = rollout(env, seed=1, n=3, options={"split": "test", "index": 5})
+    b = rollout(env, seed=2, n=0, options={"split": "test", "index": 5})
+    np.testing.assert_array_equal(a[0], b[0])
+
+
+def test_pool_has_300_distinct_configurations_split_disjoint(env):
+    pool = env.config_pool()
+    assert {k: v.shape[0] for k, v in pool.items()} == {"train": 100, "valid": 100, "test": 100}
+    keys = [np.round(c, 6).tobytes() for split in ("train", "valid", "test") for c in pool[split]]
+    assert len(set(keys)) == 300
+    # the split is a fixed function of the env: a new instance draws the same pool
+    fresh = type(env)()
+    np.testing.assert_array_equal(fresh.config_pool()["test"], pool["test"])
+    fresh.close()
+
+
+def test_truncates_at_horizon(env):
+    env.reset(seed=0)
+    for t in range(env.horizon):
+        _, _, terminated, truncated, info = env.step(env.action_space.sample())
+        assert not terminated and truncated == (t == env.horizon - 1)
+        assert not info["unstable"]
+
+
+def test_state_round_trip_continues_exactly(env):
+    env.reset(seed=4)
+    env.step(env.action_space.sample())
+    state = env.get_state()
+    actions = [env.action_space.sample() for _ in range(3)]
+    first = [env.step(a)[0]["observation"] for a in actions]
+    env.set_state(state)
+    second = [env.step(a)[0]["observation"] for a in actions]
+    np.testing.assert_array_equal(np.stack(first), np.stack(second))
+
+
+def test_pickle_round_trip(env):
+    env.reset(seed=5)
+    env.step(env.action_space.sample())
+    clone = pickle.loads(pickle.dumps(env))
+    a = env.action_space.sample()
+    np.testing.assert_array_equal(env.step(a)[0]["observation"], clone.step(a)[0]["observation"])
+    clone.close()
