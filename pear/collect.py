@@ -10,7 +10,7 @@ from typing import Any, Callable
 import numpy as np
 
 import pear.envs
-from pear.data.hdf5 import OBS_KEYS, DemoWriter, Episode
+from pear.data.hdf5 import OBS_KEYS, SPLITS, DemoWriter, Episode
 from pear.errors import Interrupted, UsageError
 from pear.experts import Expert, make_expert
 
@@ -89,6 +89,8 @@ def collect(env_name: str, episodes: int, out: str | Path, *, seed: int = 0, spl
     """
     if episodes < 1:
         raise UsageError(f"--episodes must be at least 1, got {episodes}")
+    if split not in SPLITS:
+        raise UsageError(f"--split must be one of {', '.join(SPLITS)}, got {split!r}")
     entry = pear.envs.resolve(env_name)
     env_kwargs = dict(env_kwargs or {})
     env = pear.envs.make(entry.name, **env_kwargs)

@@ -1,0 +1,50 @@
+"""CLI surface: help, version, env table, one-line errors with documented exit codes."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+import pear
+import pear.envs
+from pear_cli.app import run
+
+
+def test_version_and_help(capsys):
+    assert run(["--version"]) == 0
+    assert pear.__version__ in capsys.readouterr().out
+    assert run(["--help"]) == 0
+    out = capsys.readouterr().out
+    for cmd in ("envs", "collect", "dataset", "bench", "render"):
+        assert cmd in out
+
+
+def test_envs_json_lists_every_registered_env(capsys):
+    assert run(["envs", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert {r["name"] for r in rows} == set(pear.envs.REGISTRY)
+    maze = next(r for r in rows if r["name"] == "maze")
+    assert maze["observation_shape"] == [124] and maze["goal_shape"] == [3]
+    assert (maze["delta"], maze["c"], maze["horizon"]) == (0.05, 15, 225)
+
+
+@pytest.mark.parametrize("argv, code", [
+    (["collect", "--env", "nope", "--episodes", "1"], 2),
+    (["collect", "--env", "maze", "--episodes", "0"], 2),
+    (["collect", "--env", "maze", "--episodes", "many"], 2),
+    (["collect", "--env", "maze", "--split", "holdout", "--episodes", "1", "--out", "/tmp/pear_never.h5"], 2),
+    (["collect"], 2),
+    (["bench", "env", "--env", "nope"], 2),
+    (["dataset", "info", "/does/not/exist.h5"], 2),
+])
+def test_bad_input_gives_one_line_and_exit_code(argv, code, capsys):
+    assert run(argv) == code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ")
+
+
+def test_console_script_exit_code_without_traceback():
+    proc = subprocess.run([sys.executable, "-m", "pear_cli", "collect", "--env", "nope"], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "error: unknown env 'nope'; choose one of: " + ", ".join(pear.envs.REGISTRY)

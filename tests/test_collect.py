@@ -1,0 +1,102 @@
+"""`pear collect` end to end on the maze: replay exactness, kill -9 safety, resume without gaps."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import pear.envs
+from pear.collect import collect
+from pear.data.hdf5 import OBS_KEYS, read_demos, validate
+from pear_cli.app import run
+
+
+@pytest.fixture(scope="module")
+def maze_demos(tmp_path_factory):
+    path = tmp_path_factory.mktemp("demos") / "maze.h5"
+    result = collect("maze", 4, path, seed=3)
+    assert result.kept == 4
+    return path
+
+
+def test_replaying_actions_from_the_stored_configuration_reproduces_states(maze_demos):
+    env = pear.envs.make("maze")
+    for ep in read_demos(maze_demos)[:2]:
+        obs, _ = env.reset(seed=ep.seed, options={"split": ep.split, "index": ep.config_index})
+        for t in range(len(ep)):
+            np.testing.assert_array_equal(env.get_state(), ep.states[t])
+            for k in OBS_KEYS:
+                np.testing.assert_array_equal(obs[k], ep.obs[k][t])
+            obs, reward, _, _, info = env.step(ep.actions[t])
+            np.testing.assert_array_equal(obs["observation"], ep.next_obs["observation"][t])
+            assert reward == ep.rewards[t] and info["is_success"] == bool(ep.successes[t])
+        assert ep.success and info["is_success"]
+
+
+def test_setting_a_stored_state_continues_the_demo(maze_demos):
+    env = pear.envs.make("maze")
+    ep = read_demos(maze_demos)[1]
+    env.reset(options={"split": ep.split, "index": ep.config_index})
+    t = len(ep) // 2
+    env.set_state(ep.states[t])
+    obs, *_ = env.step(ep.actions[t])
+    np.testing.assert_array_equal(obs["observation"], ep.next_obs["observation"][t])
+
+
+def _collect_cmd(out, n, *extra):
+    return [sys.executable, "-m", "pear_cli", "collect", "--env", "maze", "--episodes", str(n), "--seed", "7",
+            "--out", str(out), "--json", *extra]
+
+
+def test_kill_9_keeps_completed_episodes_and_resume_fills_without_gaps(tmp_path):
+    n = 10
+    ref, killed = tmp_path / "ref.h5", tmp_path / "killed.h5"
+    subprocess.run(_collect_cmd(ref, n), check=True, capture_output=True)
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    rng = np.random.default_rng(0)
+    seen = []
+    for delay in sorted(rng.uniform(1.5, 4.0, size=3)):
+        proc = subprocess.Popen(_collect_cmd(killed, n, "--resume"), env=env, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        time.sleep(delay)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        if killed.exists():
+            report = validate(killed)
+            assert report.ok, report.errors
+            seen.append(report.info.episodes)
+            assert run(["dataset", "validate", str(killed)]) == 0
+    assert seen and seen == sorted(seen)
+    subprocess.run(_collect_cmd(killed, n, "--resume"), check=True, capture_output=True)
+    a, b = read_demos(ref), read_demos(killed)
+    assert len(a) == len(b) == n
+    for x, y in zip(a, b):
+        assert (x.config_index, x.seed) == (y.config_index, y.seed)
+        np.testing.assert_array_equal(x.actions, y.actions)
+        np.testing.assert_array_equal(x.states, y.states)
+    assert validate(killed).info.complete
+
+
+def test_sigterm_is_an_interruption_with_exit_130(tmp_path):
+    out = tmp_path / "t.h5"
+    proc = subprocess.Popen(_collect_cmd(out, 50), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(2.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130
+    assert err.strip().splitlines()[-1].startswith("error: interrupted")
+    assert validate(out).ok
+
+
+def test_cli_collect_json_and_refuses_to_clobber(tmp_path, capsys):
+    out = tmp_path / "c.h5"
+    assert run(["collect", "--env", "maze", "--episodes", "2", "--out", str(out), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["kept"] == 2 and d["expert_success_rate"] == 1.0
+    assert run(["collect", "--env", "maze", "--episodes", "2", "--out", str(out)]) == 2
+    assert "exists" in capsys.readouterr().err
