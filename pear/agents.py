@@ -1,0 +1,398 @@
+"""Agents: a hierarchical one (the paper's two SAC levels) and a flat one, behind the same interface.
+
+The trainer and evaluator only call ``reset(obs)``, ``act(obs, deterministic)``, ``observe(...)``,
+``end_episode()``, ``update(n)``, ``repopulate()`` and ``state_dict()``. A :class:`Level` is one SAC
+learner with its normaliser, online HER buffer, expert rows and extra loss terms; algorithms differ only
+in the config (which IL term, which relabeler, margin on or off), never in code paths of their own.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+from pear.buffers import HERBuffer, TransitionSet, mix
+from pear.normalizer import Normalizer
+from pear.presets import TrainConfig
+from pear.regularizers import MarginTerm, make_terms
+from pear.relabel import (DemoArrays, Score, SubgoalData, adaptive_subgoals, build_subgoal_data,
+                          fixed_window_subgoals)
+from pear.sac import SAC, SACConfig
+
+
+@dataclass
+class EnvSpec:
+    """What the agent needs to know about an environment (no simulator access)."""
+
+    obs_dim: int
+    goal_dim: int
+    act_dim: int
+    c: int
+    horizon: int
+    reward_fn: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    distance_fn: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    goal_low: np.ndarray
+    goal_high: np.ndarray
+
+    @classmethod
+    def from_env(cls, env: Any, demos: Sequence[DemoArrays], c: int = 0) -> "EnvSpec":
+        """Subgoal bounds: the env's ``goal_space`` if it has one, else the demos' achieved goals +10%."""
+        space = env.observation_space
+        goal_dim = space["desired_goal"].shape[0]
+        if getattr(env, "goal_space", None) is not None:
+            low, high = np.asarray(env.goal_space.low, np.float64), np.asarray(env.goal_space.high, np.float64)
+        elif demos:
+            pts = np.concatenate([np.concatenate([d.ag, d.goal]) for d in demos])
+            low, high = pts.min(0), pts.max(0)
+            pad = np.maximum(0.1 * (high - low), 1e-3)
+            low, high = low - pad, high + pad
+        else:
+            low, high = np.full(goal_dim, -1.0), np.full(goal_dim, 1.0)
+        reward = lambda ag, g: np.asarray(env.compute_reward(ag, g, None), np.float32)
+        return cls(space["observation"].shape[0], goal_dim, env.action_space.shape[0], c or int(env.c),
+                   int(env.horizon), reward, env.goal_distance, low, high)
+
+
+class Level:
+    """One SAC learner over inputs [observation, goal]: normaliser, online buffer, expert rows, terms."""
+
+    def __init__(self, obs_dim: int, goal_dim: int, act_dim: int, sac_cfg: SACConfig, cfg: TrainConfig,
+                 capacity: int, reward_fn: Callable, margin: bool) -> None:
+        x_dim = obs_dim + goal_dim
+        self.cfg = cfg
+        self.norm = Normalizer(x_dim)
+        self.sac = SAC(x_dim, act_dim, sac_cfg)
+        self.terms = make_terms(cfg.il, cfg.psi, x_dim, act_dim, q_filter=cfg.bc_qfilter,
+                                disc_hidden=tuple(cfg.hidden), disc_lr=cfg.disc_lr,
+                                margin_weight=cfg.margin_weight if margin else None)
+        self.buffer = HERBuffer(capacity, obs_dim, goal_dim, act_dim, reward_fn, cfg.her_k)
+        self.expert: TransitionSet | None = None
+
+    def inputs(self, obs: np.ndarray, goal: np.ndarray) -> torch.Tensor:
+        x = torch.as_tensor(np.concatenate([obs, goal], -1), dtype=torch.float32)
+        return self.norm(x)
+
+    def act(self, obs: np.ndarray, goal: np.ndarray, deterministic: bool) -> np.ndarray:
+        return self.sac.actor.act(self.inputs(obs, goal), deterministic).numpy()
+
+    def mean_action(self, x: torch.Tensor) -> torch.Tensor:
+        return self.sac.actor.act(x, deterministic=True)
+
+    def ready(self) -> bool:
+        return len(self.buffer) > 0 or (self.expert is not None and self.cfg.bc_only)
+
+    def batch(self, rng: np.random.Generator) -> dict[str, torch.Tensor]:
+        n_exp = int(round(self.cfg.batch_size * self.cfg.expert_fraction)) if self.expert is not None else 0
+        if self.cfg.bc_only or len(self.buffer) == 0:
+            n_exp = self.cfg.batch_size if self.expert is not None else 0
+        online = self.buffer.sample(self.cfg.batch_size - n_exp, rng) if n_exp < self.cfg.batch_size else None
+        expert = self.expert.sample(n_exp, rng) if n_exp else None
+        b = mix(online, expert)
+        with torch.no_grad():
+            t = {k: torch.from_numpy(v) for k, v in b.items()}
+            return {"x": self.inputs(b["obs"], b["goal"]), "x2": self.inputs(b["next_obs"], b["goal"]),
+                    "a": t["act"], "r": t["r"], "mask": t["mask"], "expert": t["expert"]}
+
+    def update(self, batch: dict[str, torch.Tensor]) -> dict[str, float]:
+        return self.sac.update(batch, self.terms)
+
+    def observe_inputs(self, obs: np.ndarray, goal: np.ndarray) -> None:
+        self.norm.update(np.concatenate([obs, goal], -1))
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"sac": self.sac.state_dict(), "opt": self.sac.optimizer.state_dict(), "norm": self.norm.state_dict(),
+                "terms": self.terms.state_dict(),
+                "term_opts": [t.optimizer.state_dict() if t.optimizer else None for t in self.terms],
+                "buffer": self.buffer.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any], with_buffer: bool = True) -> None:
+        self.sac.load_state_dict(state["sac"])
+        self.sac.optimizer.load_state_dict(state["opt"])
+        self.norm.load_state_dict(state["norm"])
+        self.terms.load_state_dict(state["terms"])
+        for t, s in zip(self.terms, state["term_opts"]):
+            if t.optimizer is not None:
+                t.optimizer.load_state_dict(s)
+        if with_buffer:
+            self.buffer.load_state_dict(state["buffer"])
+
+
+class _Rollout:
+    """Per-episode record of states, goals and actions for one level."""
+
+    def __init__(self) -> None:
+        self.obs: list[np.ndarray] = []
+        self.ag: list[np.ndarray] = []
+        self.goal: list[np.ndarray] = []
+        self.act: list[np.ndarray] = []
+        self.term: list[bool] = []
+
+    def start(self, obs: np.ndarray, ag: np.ndarray) -> None:
+        self.__init__()
+        self.obs.append(obs); self.ag.append(ag)
+
+    def step(self, goal: np.ndarray, act: np.ndarray, next_obs: np.ndarray, next_ag: np.ndarray, term: bool) -> None:
+        self.goal.append(goal); self.act.append(act); self.obs.append(next_obs); self.ag.append(next_ag)
+        self.term.append(term)
+
+    def flush(self, level: Level) -> None:
+        if self.act:
+            obs, goal = np.asarray(self.obs), np.asarray(self.goal)
+            level.buffer.add_episode(obs, np.asarray(self.ag), goal, np.asarray(self.act), np.asarray(self.term))
+            level.observe_inputs(obs[:-1], goal)
+        self.start(self.obs[-1], self.ag[-1])
+
+
+class _AgentBase:
+    """Shared parts of both agents: seeding, update loop, checkpoints, demo bookkeeping."""
+
+    levels: list[Level]
+
+    def __init__(self, cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator) -> None:
+        self.cfg, self.spec, self.demos, self.rng = cfg, spec, list(demos), rng
+        self.nonstationarity: list[float] = []
+        self.relabel_seconds = 0.0
+
+    def update(self, n: int) -> dict[str, float]:
+        """n gradient steps per level (low level first, as Algorithm 2); mean of the logged losses."""
+        sums: dict[str, float] = {}
+        for _ in range(n):
+            for name, level in zip(self.level_names, self.levels):
+                if not level.ready():
+                    continue
+                batch = level.batch(self.rng)
+                self._extra_batch(level, batch)
+                for k, v in level.update(batch).items():
+                    sums[f"{name}/{k}"] = sums.get(f"{name}/{k}", 0.0) + v
+        return {k: v / n for k, v in sums.items()}
+
+    def _extra_batch(self, level: Level, batch: dict[str, torch.Tensor]) -> None:
+        pass
+
+    def repopulate(self) -> None:
+        pass
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"levels": [lv.state_dict() for lv in self.levels]}
+
+    def load_state_dict(self, state: dict[str, Any], with_buffers: bool = True) -> None:
+        for lv, s in zip(self.levels, state["levels"]):
+            lv.load_state_dict(s, with_buffers)
+        self._after_load()
+
+    def _after_load(self) -> None:
+        pass
+
+
+class FlatAgent(_AgentBase):
+    """One SAC level on [observation, desired goal]; demos give expert rows for the IL term."""
+
+    level_names = ("flat",)
+
+    def __init__(self, cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator) -> None:
+        super().__init__(cfg, spec, demos, rng)
+        self.level = Level(spec.obs_dim, spec.goal_dim, spec.act_dim, cfg.sac_config(), cfg, cfg.buffer_size,
+                           spec.reward_fn, margin=False)
+        self.levels = [self.level]
+        self.roll = _Rollout()
+        self._set_expert()
+        for d in self.demos:
+            self.level.observe_inputs(d.obs, d.goal)
+
+    def _set_expert(self) -> None:
+        if self.cfg.il == "none" or not self.demos:
+            return
+        d = self.demos
+        obs = np.concatenate([x.obs[:-1] for x in d]); goal = np.concatenate([x.goal[:-1] for x in d])
+        nxt = np.concatenate([x.obs[1:] for x in d]); ag2 = np.concatenate([x.ag[1:] for x in d])
+        self.level.expert = TransitionSet(obs, goal, np.concatenate([x.actions for x in d]), nxt,
+                                          self.spec.reward_fn(ag2, goal))
+
+    def _after_load(self) -> None:
+        self._set_expert()
+
+    def reset(self, obs: dict[str, np.ndarray]) -> None:
+        self.roll.start(obs["observation"], obs["achieved_goal"])
+
+    def act(self, obs: dict[str, np.ndarray], deterministic: bool) -> np.ndarray:
+        if not deterministic and self.cfg.random_eps and self.rng.random() < self.cfg.random_eps:
+            return self.rng.uniform(-1, 1, self.spec.act_dim).astype(np.float32)
+        return self.level.act(obs["observation"], obs["desired_goal"], deterministic)
+
+    def observe(self, obs, action, next_obs, terminated: bool, truncated: bool, learn: bool = True) -> None:
+        if learn:
+            self.roll.step(obs["desired_goal"], action, next_obs["observation"], next_obs["achieved_goal"], terminated)
+
+    def end_episode(self, learn: bool = True) -> None:
+        if learn:
+            self.roll.flush(self.level)
+
+
+class HierarchicalAgent(_AgentBase):
+    """pi_H(subgoal | s, g) every c steps, pi_L(a | s, subgoal) for c steps; D_g from relabeled demos."""
+
+    level_names = ("high", "low")
+
+    def __init__(self, cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator) -> None:
+        super().__init__(cfg, spec, demos, rng)
+        sac = cfg.sac_config()
+        g = spec.goal_dim
+        self.high = Level(spec.obs_dim, g, g, sac, cfg, max(cfg.buffer_size // spec.c, spec.horizon + 1),
+                          spec.reward_fn, margin=cfg.margin and cfg.margin_level == "high")
+        self.low = Level(spec.obs_dim, g, spec.act_dim, sac, cfg, cfg.buffer_size, spec.reward_fn,
+                         margin=cfg.margin and cfg.margin_level == "low")
+        self.levels = [self.high, self.low]
+        self.hl_roll, self.ll_roll = _Rollout(), _Rollout()
+        self.dg: SubgoalData | None = None
+        self.subgoal = np.zeros(g)
+        self.subgoal_unit = np.zeros(g, np.float32)
+        self.t = 0
+        self.segment_distances: list[float] = []
+        self.history: list[tuple[np.ndarray, np.ndarray]] = []  # (subgoal, reached) of this episode
+        for d in self.demos:  # expert inputs count for the normalisers from the start
+            self.high.observe_inputs(d.obs, d.goal)
+            self.low.observe_inputs(d.obs[:-1], d.ag[1:])
+
+    # ---------------------------------------------------------------- subgoal space
+    def to_goal(self, u: np.ndarray) -> np.ndarray:
+        return self.spec.goal_low + (np.asarray(u) + 1.0) * 0.5 * (self.spec.goal_high - self.spec.goal_low)
+
+    def to_unit(self, g: np.ndarray) -> np.ndarray:
+        u = 2.0 * (np.asarray(g) - self.spec.goal_low) / (self.spec.goal_high - self.spec.goal_low) - 1.0
+        return np.clip(u, -1.0, 1.0).astype(np.float32)
+
+    # ---------------------------------------------------------------- acting
+    def reset(self, obs: dict[str, np.ndarray]) -> None:
+        self.t = 0
+        self.history = []
+        self.hl_roll.start(obs["observation"], obs["achieved_goal"])
+        self.ll_roll.start(obs["observation"], obs["achieved_goal"])
+
+    def act(self, obs: dict[str, np.ndarray], deterministic: bool) -> np.ndarray:
+        explore = not deterministic and self.cfg.random_eps > 0
+        if self.t % self.spec.c == 0:
+            if explore and self.rng.random() < self.cfg.random_eps:
+                u = self.rng.uniform(-1, 1, self.spec.goal_dim).astype(np.float32)
+            else:
+                u = self.high.act(obs["observation"], obs["desired_goal"], deterministic)
+            self.subgoal_unit, self.subgoal = u, self.to_goal(u)
+        if explore and self.rng.random() < self.cfg.random_eps:
+            return self.rng.uniform(-1, 1, self.spec.act_dim).astype(np.float32)
+        return self.low.act(obs["observation"], self.subgoal, deterministic)
+
+    def observe(self, obs, action, next_obs, terminated: bool, truncated: bool, learn: bool = True) -> None:
+        self.t += 1
+        if learn:
+            self.ll_roll.step(self.subgoal, action, next_obs["observation"], next_obs["achieved_goal"], terminated)
+        if self.t % self.spec.c == 0 or terminated or truncated:
+            self.history.append((self.subgoal.copy(), next_obs["achieved_goal"].copy()))
+            if learn:
+                self.hl_roll.step(obs["desired_goal"], self.subgoal_unit, next_obs["observation"],
+                                  next_obs["achieved_goal"], terminated)
+                self.ll_roll.flush(self.low)
+
+    def end_episode(self, learn: bool = True) -> None:
+        if learn:
+            self.ll_roll.flush(self.low)
+            self.hl_roll.flush(self.high)
+
+    def episode_nonstationarity(self) -> float:
+        """Mean distance between each proposed subgoal and the achieved goal c steps later."""
+        if not self.history:
+            return float("nan")
+        sub, reached = map(np.asarray, zip(*self.history))
+        return float(np.mean(self.spec.distance_fn(reached, sub)))
+
+    # ---------------------------------------------------------------- learning
+    def _extra_batch(self, level: Level, batch: dict[str, torch.Tensor]) -> None:
+        """Margin rows: D_g states with the high level's subgoal (down) and the expert subgoal (up)."""
+        if self.dg is None or not any(isinstance(t, MarginTerm) for t in level.terms):
+            return
+        n = max(1, int(round(self.cfg.batch_size * self.cfg.expert_fraction)))
+        idx = self.rng.integers(len(self.dg), size=n)
+        obs, goal, sub_e = self.dg.hl["obs"][idx], self.dg.hl["goal"][idx], self.dg.hl["subgoal"][idx]
+        with torch.no_grad():
+            u_pi = self.high.mean_action(self.high.inputs(obs, goal)).numpy()
+            if level is self.low:
+                x_down, x_up = self.low.inputs(obs, self.to_goal(u_pi)), self.low.inputs(obs, sub_e)
+                a_down, a_up = self.low.mean_action(x_down), self.low.mean_action(x_up)
+            else:
+                x_down = x_up = self.high.inputs(obs, goal)
+                a_down, a_up = torch.from_numpy(u_pi), torch.from_numpy(self.to_unit(sub_e))
+        batch.update(margin_x_down=x_down, margin_a_down=a_down, margin_x_up=x_up, margin_a_up=a_up)
+
+    def subgoal_scorer(self, demo: DemoArrays, batched: bool = True) -> Score:
+        """score(init, candidates) = min twin Q_L(s_init, ag(s_i), a_i), one critic call per (demo, init).
+
+        ``relabel_action="prev"``: a_i = pi_L(s_{i-1}, s_i) (paper), computed once per demo;
+        ``"init"``: a_i = pi_L(s_init, s_i) (authors' code). ``batched=False`` scores one candidate per
+        call, the reference the relabel benchmark compares against.
+        """
+        low = self.low
+        prev = self.cfg.relabel_action == "prev"
+        with torch.no_grad():
+            a_prev = low.mean_action(low.inputs(demo.obs[:-1], demo.ag[1:])) if prev else None
+
+        def score(init: int, cand: np.ndarray) -> np.ndarray:
+            with torch.no_grad():
+                x = low.inputs(np.repeat(demo.obs[init][None], len(cand), 0), demo.ag[cand])
+                a = a_prev[cand - 1] if prev else low.mean_action(x)
+                return low.sac.q_values(x, a).numpy()
+
+        if batched:
+            return score
+        return lambda init, cand: np.concatenate([score(init, cand[i:i + 1]) for i in range(len(cand))])
+
+    def subgoal_lists(self, recorder: Callable | None = None, batched: bool = True) -> list[list[int]]:
+        cfg = self.cfg
+        if cfg.relabel == "fixed":
+            return [fixed_window_subgoals(len(d), cfg.window or self.spec.c) for d in self.demos]
+        out = []
+        for i, d in enumerate(self.demos):
+            score = self.subgoal_scorer(d, batched)
+            if recorder is not None:
+                score = recorder(i, score)
+            out.append(adaptive_subgoals(score, len(d), cfg.q_thresh, normalize=cfg.relabel_normalize,
+                                         choose=cfg.relabel_choose, max_window=cfg.relabel_window or None))
+        return out
+
+    def repopulate(self) -> None:
+        """Clear and rebuild D_g (Algorithm 2) and the expert rows of both levels from it."""
+        if self.cfg.relabel == "none" or not self.demos:
+            return
+        if self.dg is not None and self.cfg.relabel == "fixed":
+            return
+        t0 = time.perf_counter()
+        self.set_subgoal_data(build_subgoal_data(self.demos, self.subgoal_lists(), self.spec.reward_fn))
+        self.relabel_seconds += time.perf_counter() - t0
+
+    def set_subgoal_data(self, dg: SubgoalData) -> None:
+        self.dg = dg
+        hl, ll = dg.hl, dg.ll
+        self.high.expert = TransitionSet(hl["obs"], hl["goal"], self.to_unit(hl["subgoal"]), hl["next_obs"], hl["r"])
+        self.low.expert = TransitionSet(ll["obs"], ll["goal"], ll["act"], ll["next_obs"], ll["r"])
+
+    def state_dict(self) -> dict[str, Any]:
+        out = super().state_dict()
+        out["subgoals"] = None if self.dg is None else [s.tolist() for s in self.dg.subgoals]
+        return out
+
+    def load_state_dict(self, state: dict[str, Any], with_buffers: bool = True) -> None:
+        super().load_state_dict(state, with_buffers)
+        if state.get("subgoals") is not None and self.demos:
+            self.set_subgoal_data(build_subgoal_data(self.demos, state["subgoals"], self.spec.reward_fn))
+
+
+def make_agent(cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator):
+    """The agent of ``cfg.levels`` (1 = flat, 2 = hierarchical)."""
+    return (FlatAgent if cfg.levels == 1 else HierarchicalAgent)(cfg, spec, demos, rng)
+
+
+def demo_arrays(episodes: Sequence[Any], n: int) -> list[DemoArrays]:
+    """At most n successful demos as state sequences (failed expert episodes are no supervision)."""
+    return [DemoArrays.from_episode(ep) for ep in episodes if ep.success][:n]

@@ -1,0 +1,181 @@
+"""Training configuration: one flat dataclass, algorithm presets and per-environment hyper-parameters.
+
+An algorithm is a small set of overrides over shared parts (levels, relabeler, IL term, margin); a
+preset (``cpu`` or ``paper``) sets sizes and per-environment values (SPEC §4); ``--set key=value``
+overrides any field last. :func:`resolve` applies them in that order.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+from pear.errors import UsageError
+from pear.sac import SACConfig
+
+
+def _f(default: Any, help: str) -> Any:
+    if isinstance(default, (list, dict, tuple)):
+        return field(default_factory=lambda: default, metadata={"help": help})
+    return field(default=default, metadata={"help": help})
+
+
+@dataclass
+class TrainConfig:
+    algo: str = _f("pear-irl", "algorithm preset (see ALGOS)")
+    env: str = _f("maze", "environment short name, or module:Class for a custom PearGoalEnv-like env")
+    seed: int = _f(0, "seed of networks, exploration, replay sampling and training configurations")
+    preset: str = _f("cpu", "size preset: cpu (learns in minutes on 2 cores) or paper (authors' sizes)")
+    demos: str = _f("", "HDF5 demo file (train split is used)")
+    n_demos: int = _f(100, "use at most this many successful train demos")
+    steps: int = _f(100_000, "total environment steps")
+    threads: int = _f(1, "torch.set_num_threads for this run")
+    # --- structure
+    levels: int = _f(2, "1 = flat agent, 2 = hierarchical (high level proposes a subgoal every c steps)")
+    c: int = _f(0, "high-level period in env steps; 0 = the environment's c")
+    # --- SAC (both levels)
+    hidden: tuple[int, ...] = _f((256, 256), "hidden widths of actors, critics and discriminators")
+    lr: float = _f(1e-3, "Adam learning rate")
+    gamma: float = _f(0.98, "discount")
+    tau: float = _f(0.05, "target update rate")
+    alpha: float = _f(0.05, "entropy temperature (fixed unless autotune)")
+    autotune: bool = _f(False, "tune the temperature")
+    rl_scale: float = _f(1.0, "weight of the RL actor loss (authors' code: 0.001)")
+    action_l2: float = _f(0.0, "action penalty weight on the actor (authors' code: 0.001)")
+    clip_target: bool = _f(True, "clip TD targets to [-1/(1-gamma), 0]")
+    bf16: bool = _f(False, "bf16 autocast for the networks")
+    batch_size: int = _f(256, "rows per gradient step (online + expert)")
+    expert_fraction: float = _f(0.125, "fraction of each batch drawn from expert rows (authors: 128 of 1024)")
+    buffer_size: int = _f(500_000, "online replay capacity (low level; the high level gets buffer_size // c)")
+    her_k: int = _f(4, "HER future relabeling ratio k (0 = off)")
+    updates_per_episode: int = _f(10, "gradient steps per level after each episode")
+    random_eps: float = _f(0.0, "probability of a uniformly random action / subgoal while training")
+    # --- imitation
+    il: str = _f("irl", "imitation term at both levels: none, bc, irl")
+    psi: float = _f(0.005, "IL weight psi")
+    bc_qfilter: bool = _f(False, "Q-filter the BC term (authors' code)")
+    disc_lr: float = _f(1e-3, "discriminator learning rate")
+    bc_only: bool = _f(False, "no RL: actors trained by the BC term alone (bc, hbc baselines)")
+    # --- relabeling
+    relabel: str = _f("adaptive", "subgoal supervision: adaptive, fixed, none")
+    window: int = _f(0, "fixed-window k for relabel=fixed; 0 = c")
+    q_thresh: float = _f(0.0, "adaptive threshold Q_thresh (normalised scale unless relabel_normalize=false)")
+    relabel_normalize: bool = _f(True, "normalise scores to [0, 100] per call (paper)")
+    relabel_choose: str = _f("last_reachable", "last_reachable (paper) or first_failing (authors' code)")
+    relabel_action: str = _f("prev", "action in the score: prev = pi_L(s_{i-1}, s_i) (paper), init = pi_L(s_init, s_i) (code)")
+    relabel_window: int = _f(0, "cap on candidates per segment (authors' code: c); 0 = no cap")
+    repopulate_every: int = _f(2500, "re-populate D_g every p env steps with the current critic; 0 = build once")
+    # --- margin objective
+    margin: bool = _f(True, "margin objective on/off")
+    margin_level: str = _f("low", "critic that gets the margin term: low (paper) or high (authors' code)")
+    margin_weight: float = _f(0.1, "margin term weight")
+    # --- evaluation / logging
+    eval_every: int = _f(10_000, "env steps between evaluations (the metrics grid)")
+    eval_episodes: int = _f(50, "test-split episodes per evaluation")
+    eval_train_episodes: int = _f(20, "train-split episodes per evaluation")
+    final_eval_episodes: int = _f(100, "test-split episodes of the last evaluation")
+
+    def sac_config(self) -> SACConfig:
+        return SACConfig(hidden=tuple(self.hidden), lr=self.lr, gamma=self.gamma, tau=self.tau, alpha=self.alpha,
+                         autotune=self.autotune, clip_target=self.clip_target,
+                         rl_scale=0.0 if self.bc_only else self.rl_scale, action_l2=self.action_l2, bf16=self.bf16)
+
+    def to_json(self) -> str:
+        return json.dumps(dataclasses.asdict(self), indent=2)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "TrainConfig":
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise UsageError(f"unknown config keys: {', '.join(unknown)}")
+        cfg = cls(**d)
+        cfg.hidden = tuple(cfg.hidden)
+        return cfg
+
+
+#: algorithm -> overrides; every entry must run end to end (see tests/test_train.py)
+ALGOS: dict[str, dict[str, Any]] = {
+    "pear-irl": {"levels": 2, "il": "irl", "relabel": "adaptive", "margin": True},
+    "pear-bc": {"levels": 2, "il": "bc", "relabel": "adaptive", "margin": True},
+    "pear-irl-no-margin": {"levels": 2, "il": "irl", "relabel": "adaptive", "margin": False},
+    "pear-bc-no-margin": {"levels": 2, "il": "bc", "relabel": "adaptive", "margin": False},
+    "pear-rpl": {"levels": 2, "il": "irl", "relabel": "fixed", "repopulate_every": 0, "margin": False},
+    "rpl": {"levels": 2, "il": "bc", "relabel": "fixed", "repopulate_every": 0, "margin": False},
+    "hier": {"levels": 2, "il": "none", "relabel": "none", "margin": False},
+    "hbc": {"levels": 2, "il": "bc", "relabel": "fixed", "repopulate_every": 0, "margin": False, "bc_only": True},
+    "flat": {"levels": 1, "il": "none", "relabel": "none", "margin": False},
+    "her-bc": {"levels": 1, "il": "bc", "bc_qfilter": True, "relabel": "none", "margin": False},
+    "bc": {"levels": 1, "il": "bc", "relabel": "none", "margin": False, "bc_only": True},
+}
+
+#: per-environment values of the paper's appendix (SPEC §4): steps, psi, p, Q_thresh
+PAPER_ENV: dict[str, dict[str, Any]] = {
+    "maze": {"steps": 473_000, "psi": 0.001, "repopulate_every": 11_000, "q_thresh": 10.0},
+    "pick": {"steps": 110_000, "psi": 0.005, "repopulate_every": 2_500, "q_thresh": 0.0},
+    "bin": {"steps": 132_000, "psi": 0.005, "repopulate_every": 2_500, "q_thresh": 0.0},
+    "hollow": {"steps": 180_000, "psi": 0.005, "repopulate_every": 2_500, "q_thresh": 0.0},
+    "rope": {"steps": 1_580_000, "psi": 0.005, "repopulate_every": 390_000, "q_thresh": 0.0},
+    "kitchen": {"steps": 532_000, "psi": 0.005, "repopulate_every": 14_000, "q_thresh": 0.0},
+}
+
+PRESETS: dict[str, dict[str, Any]] = {
+    # the paper's networks and the authors' optimisation settings (SPEC §4), for machines with time or a GPU
+    "paper": {"hidden": (512, 512, 512), "batch_size": 1024, "expert_fraction": 0.125, "gamma": 0.99, "tau": 0.2,
+              "alpha": 0.05, "lr": 1e-3, "buffer_size": 1_000_000, "updates_per_episode": 10},
+    # small networks that learn within minutes on 2 CPU cores
+    "cpu": {"hidden": (256, 256), "batch_size": 256, "gamma": 0.98, "tau": 0.05},
+}
+
+#: per-environment overrides of the cpu preset (on top of the paper's per-env values)
+CPU_ENV: dict[str, dict[str, Any]] = {}
+
+
+def resolve(algo: str, env: str, preset: str = "cpu", overrides: dict[str, Any] | None = None) -> TrainConfig:
+    """Defaults <- algorithm <- preset <- per-env values <- overrides."""
+    if algo not in ALGOS:
+        raise UsageError(f"unknown algo {algo!r}; choose one of: {', '.join(ALGOS)}")
+    if preset not in PRESETS:
+        raise UsageError(f"unknown preset {preset!r}; choose one of: {', '.join(PRESETS)}")
+    values: dict[str, Any] = {"algo": algo, "env": env, "preset": preset}
+    values.update(ALGOS[algo])
+    values.update(PRESETS[preset])
+    values.update({k: v for k, v in PAPER_ENV.get(env, {}).items() if not (k == "repopulate_every" and
+                                                                          ALGOS[algo].get(k) == 0)})
+    if preset == "cpu":
+        values.update(CPU_ENV.get(env, {}))
+    values.update(overrides or {})
+    return TrainConfig.from_dict(coerce(values))
+
+
+def coerce(values: dict[str, Any]) -> dict[str, Any]:
+    """Check and convert --set values against the field types (int, float, bool, str, tuple)."""
+    types = {f.name: f.type for f in dataclasses.fields(TrainConfig)}
+    out = {}
+    for k, v in values.items():
+        if k not in types:
+            raise UsageError(f"unknown config key {k!r}")
+        t = str(types[k])
+        try:
+            if t.startswith("tuple"):
+                v = tuple(int(h) for h in (v if isinstance(v, (list, tuple)) else str(v).split(",")))
+            elif t == "bool":
+                if isinstance(v, str):
+                    if v.lower() not in ("true", "false", "1", "0"):
+                        raise ValueError(v)
+                    v = v.lower() in ("true", "1")
+                v = bool(v)
+            elif t == "int":
+                if isinstance(v, float) and not v.is_integer():
+                    raise ValueError(v)
+                v = int(v)
+            elif t == "float":
+                v = float(v)
+            elif t == "str":
+                v = str(v)
+        except (TypeError, ValueError) as exc:
+            raise UsageError(f"bad value for {k} ({t}): {v!r}") from exc
+        out[k] = v
+    return out

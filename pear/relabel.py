@@ -1,0 +1,140 @@
+"""Subgoal relabeling of expert demonstrations (the paper's Algorithm 1) and the subgoal dataset D_g.
+
+:func:`adaptive_subgoals` is the selection rule alone, over an abstract ``score(init, candidates)``
+(the low-level critic in training, anything in tests); :func:`fixed_window_subgoals` is the relay /
+fixed-window rule of the RPL-style baselines; :func:`build_subgoal_data` turns chosen subgoal indices
+into the high-level rows of D_g and the low-level expert rows that go with them.
+
+Switches of SPEC §4 and where they live:
+
+- subgoal choice: ``choose="last_reachable"`` (paper: s_{i-1}) or ``"first_failing"`` (authors' code: s_i);
+- window cap: ``max_window`` (authors' code: c candidates, i.e. c+1 states per segment; paper: none);
+- normalisation: ``normalize=True`` maps the scores of one call to [0, 100] by (Q - min) / (max - min) * 100
+  (the appendix writes "/max", which for Q <= 0 would make every score <= 0; we read it as the range).
+  When all scores of a call are equal there is nothing to rank and every candidate counts as reachable.
+  With normalised scores, ``q_thresh = 0`` can never fire (the minimum maps to 0, and 0 < 0 is false),
+  so the paper's Q_thresh = 0 turns adaptive relabeling into a fixed window of ``max_window`` (or a single
+  segment without a cap); ``normalize=False`` compares raw critic values with ``q_thresh`` instead;
+- the action in the score (paper: a_i = pi_L(s_{i-1}, s_i); code: pi_L(s_init, s_i)) is chosen by the
+  caller that builds ``score`` (see ``pear.agents.HierarchicalAgent.subgoal_scorer``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from pear.errors import UsageError
+
+Score = Callable[[int, np.ndarray], np.ndarray]
+CHOICES = ("last_reachable", "first_failing")
+
+
+def adaptive_subgoals(score: Score, length: int, q_thresh: float, *, normalize: bool = True,
+                      choose: str = "last_reachable", max_window: int | None = None) -> list[int]:
+    """Subgoal indices (increasing, ending with ``length - 1``) for a demo of ``length`` states.
+
+    From ``init = 0``: candidates ``init+1 .. length-1`` (at most ``max_window``) are scored in one call;
+    the first whose (optionally normalised) score is below ``q_thresh`` ends the segment; the subgoal
+    is the candidate before it (``"last_reachable"``) or that candidate (``"first_failing"``); if the
+    first candidate already fails the subgoal is ``init+1``; if none fails, the last candidate.
+    """
+    if choose not in CHOICES:
+        raise UsageError(f"choose must be one of {CHOICES}, got {choose!r}")
+    if max_window is not None and max_window < 1:
+        raise UsageError(f"max_window must be >= 1 or None, got {max_window}")
+    if length < 2:
+        raise UsageError(f"a demo needs at least 2 states to relabel, got {length}")
+    subgoals: list[int] = []
+    init = 0
+    while init < length - 1:
+        stop = length if max_window is None else min(length, init + 1 + max_window)
+        candidates = np.arange(init + 1, stop)
+        values = np.asarray(score(init, candidates), dtype=np.float64).reshape(-1)
+        if values.shape[0] != candidates.shape[0]:
+            raise UsageError(f"score returned {values.shape[0]} values for {candidates.shape[0]} candidates")
+        if normalize:
+            lo, span = values.min(), values.max() - values.min()
+            values = (values - lo) / span * 100.0 if span > 0 else np.full_like(values, 100.0)
+        failing = np.flatnonzero(values < q_thresh)
+        if failing.size == 0:
+            sub = int(candidates[-1])
+        elif failing[0] == 0:
+            sub = int(candidates[0])
+        else:
+            k = int(failing[0])
+            sub = int(candidates[k - 1] if choose == "last_reachable" else candidates[k])
+        subgoals.append(sub)
+        init = sub
+    return subgoals
+
+
+def fixed_window_subgoals(length: int, k: int) -> list[int]:
+    """Every k-th state as a subgoal: ``k, 2k, ...`` ending with ``length - 1`` (relay relabeling)."""
+    if k < 1:
+        raise UsageError(f"window k must be >= 1, got {k}")
+    if length < 2:
+        raise UsageError(f"a demo needs at least 2 states to relabel, got {length}")
+    out = list(range(k, length - 1, k))
+    return out + [length - 1]
+
+
+@dataclass
+class DemoArrays:
+    """One demo as state sequences: obs/ag (N+1, .), actions (N, A), desired goal (N+1, .)."""
+
+    obs: np.ndarray
+    ag: np.ndarray
+    goal: np.ndarray
+    actions: np.ndarray
+
+    @classmethod
+    def from_episode(cls, ep) -> "DemoArrays":
+        """From a ``pear.data.hdf5.Episode``: states s_0..s_N are obs[0..N-1] plus next_obs[N-1]."""
+        seq = {k: np.concatenate([ep.obs[k], ep.next_obs[k][-1:]]) for k in ("observation", "achieved_goal",
+                                                                              "desired_goal")}
+        return cls(seq["observation"], seq["achieved_goal"], seq["desired_goal"], np.asarray(ep.actions))
+
+    def __len__(self) -> int:
+        return len(self.obs)
+
+
+@dataclass
+class SubgoalData:
+    """D_g: high-level rows (state, final goal, expert subgoal, next state) and low-level expert rows."""
+
+    hl: dict[str, np.ndarray]
+    ll: dict[str, np.ndarray]
+    subgoals: list[np.ndarray] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.hl["obs"])
+
+
+def build_subgoal_data(demos: Sequence[DemoArrays], subgoals: Sequence[Sequence[int]],
+                       reward_fn: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> SubgoalData:
+    """Rows of D_g from chosen subgoal indices, vectorised per demo.
+
+    For a segment init -> sub, every state s_j (init <= j < sub) gives a high-level row
+    (s_j, g, ag(s_sub), next state s_sub, reward r(ag(s_sub), g)) and a low-level expert row
+    (s_j, ag(s_sub), a_j, s_{j+1}, reward r(ag(s_{j+1}), ag(s_sub))).
+    """
+    hl: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "goal", "subgoal", "next_obs", "next_ag", "r", "seg")}
+    ll: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "goal", "act", "next_obs", "r")}
+    kept = []
+    for d, subs in zip(demos, subgoals):
+        subs = np.asarray(subs, dtype=np.int64)
+        n = len(d) - 1
+        # for every state j < N, the index of the subgoal of its segment: the first subgoal > j
+        sub_of = subs[np.searchsorted(subs, np.arange(n), side="right")]
+        sub_ag = d.ag[sub_of]
+        hl["obs"].append(d.obs[:n]); hl["goal"].append(d.goal[:n]); hl["subgoal"].append(sub_ag)
+        hl["next_obs"].append(d.obs[sub_of]); hl["next_ag"].append(d.ag[sub_of])
+        hl["r"].append(reward_fn(d.ag[sub_of], d.goal[:n])); hl["seg"].append(sub_of)
+        ll["obs"].append(d.obs[:n]); ll["goal"].append(sub_ag); ll["act"].append(d.actions)
+        ll["next_obs"].append(d.obs[1:]); ll["r"].append(reward_fn(d.ag[1:], sub_ag))
+        kept.append(subs)
+    cat = lambda parts: {k: np.concatenate(v).astype(np.float32 if k != "seg" else np.int64) for k, v in parts.items()}
+    return SubgoalData(cat(hl), cat(ll), kept)

@@ -1,0 +1,217 @@
+"""Goal-conditioned Soft Actor-Critic: tanh-Gaussian actor, fused twin critics, one backward per update.
+
+Read top to bottom: the config, the two networks, then :class:`SAC` with one method per loss. Extra
+objectives (BC, GAIL, margin) are :class:`LossTerm` objects passed to :meth:`SAC.update`; they read
+the forward passes SAC already made (an :class:`UpdateContext`) and add their loss to the same backward
+pass, so a regulariser never subclasses SAC or the trainer.
+
+Speed (SPEC §7): the twin critics are one batched matmul chain (``baddbmm`` over a leading head axis);
+the actor loss evaluates the critic with *detached* weights, so no critic weight gradient is computed
+and thrown away; critic, actor and temperature are stepped from a single ``backward()``; targets are
+updated with one fused ``_foreach_lerp_``. Optional bf16 autocast uses the CPU's AMX/AVX512-BF16 units.
+"""
+
+from __future__ import annotations
+
+import math
+from contextlib import nullcontext
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+
+@dataclass
+class SACConfig:
+    hidden: tuple[int, ...] = field(default=(256, 256), metadata={"help": "hidden layer widths of actor and critics"})
+    lr: float = field(default=1e-3, metadata={"help": "Adam learning rate (actor, critics, temperature)"})
+    gamma: float = field(default=0.98, metadata={"help": "discount factor"})
+    tau: float = field(default=0.05, metadata={"help": "target update rate per update (authors: 0.2 = polyak 0.8)"})
+    alpha: float = field(default=0.05, metadata={"help": "entropy temperature (initial value when tuned)"})
+    autotune: bool = field(default=False, metadata={"help": "tune alpha toward target_entropy (else fixed)"})
+    target_entropy: float | None = field(default=None, metadata={"help": "tuning target; None = -action_dim"})
+    clip_target: bool = field(default=True, metadata={"help": "clip TD targets to [-1/(1-gamma), 0] (sparse -1/0 rewards)"})
+    rl_scale: float = field(default=1.0, metadata={"help": "weight of the RL actor loss (authors: 0.001 with psi 0.005)"})
+    action_l2: float = field(default=0.0, metadata={"help": "weight of the mean squared action penalty on the actor"})
+    bf16: bool = field(default=False, metadata={"help": "bf16 autocast for forward passes (CPU AMX/AVX512-BF16)"})
+
+
+def _linear_init(w: torch.Tensor, b: torch.Tensor, fan_in: int) -> None:
+    """nn.Linear's default initialisation, for the fused critic weights."""
+    bound = 1.0 / math.sqrt(fan_in)
+    nn.init.uniform_(w, -bound, bound)
+    nn.init.uniform_(b, -bound, bound)
+
+
+def mlp(in_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for h in hidden:
+        layers += [nn.Linear(in_dim, h), nn.ReLU()]
+        in_dim = h
+    layers.append(nn.Linear(in_dim, out_dim))
+    return nn.Sequential(*layers)
+
+
+class Actor(nn.Module):
+    """tanh-squashed diagonal Gaussian; returns (sampled action, log-prob, deterministic action)."""
+
+    def __init__(self, in_dim: int, act_dim: int, hidden: Sequence[int]) -> None:
+        super().__init__()
+        self.net = mlp(in_dim, hidden, 2 * act_dim)
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        mu, log_std = self.net(x).float().chunk(2, dim=-1)
+        log_std = log_std.clamp(-20.0, 2.0)
+        eps = torch.randn_like(mu)
+        u = mu + log_std.exp() * eps
+        # log N(u; mu, std) minus log|d tanh(u)/du| = 2 (log 2 - u - softplus(-2u)), summed over dims
+        logp = (-0.5 * eps.square() - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
+        logp = logp - (2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))).sum(-1)
+        return torch.tanh(u), logp, torch.tanh(mu)
+
+    @torch.no_grad()
+    def act(self, x: torch.Tensor, deterministic: bool) -> torch.Tensor:
+        a, _, mean = self(x)
+        return mean if deterministic else a
+
+
+class TwinQ(nn.Module):
+    """n critics evaluated as one batched matmul chain: weights (n, in, out), output (n, B)."""
+
+    def __init__(self, in_dim: int, hidden: Sequence[int], n: int = 2) -> None:
+        super().__init__()
+        dims = [in_dim, *hidden, 1]
+        self.weights = nn.ParameterList()
+        self.biases = nn.ParameterList()
+        for i, o in zip(dims[:-1], dims[1:]):
+            w, b = torch.empty(n, i, o), torch.empty(n, 1, o)
+            _linear_init(w, b, i)
+            self.weights.append(nn.Parameter(w))
+            self.biases.append(nn.Parameter(b))
+        self.n = n
+
+    def forward(self, x: torch.Tensor, a: torch.Tensor, params: Sequence[torch.Tensor] | None = None) -> torch.Tensor:
+        """Q values (n, B); ``params`` (weights then biases) replaces the module's own, e.g. detached."""
+        ws = params[: len(self.weights)] if params is not None else list(self.weights)
+        bs = params[len(self.weights):] if params is not None else list(self.biases)
+        h = torch.cat([x, a], dim=-1)
+        # first layer: one matmul against all heads' weights side by side
+        w0 = ws[0].transpose(0, 1).reshape(h.shape[-1], -1)
+        h = (h @ w0).view(h.shape[0], self.n, -1).transpose(0, 1) + bs[0]
+        for w, b in zip(ws[1:], bs[1:]):
+            h = torch.baddbmm(b, torch.relu(h), w)
+        return h.squeeze(-1).float()
+
+    def detached_params(self) -> list[torch.Tensor]:
+        return [p.detach() for p in self.weights] + [p.detach() for p in self.biases]
+
+
+@dataclass
+class UpdateContext:
+    """The forward passes of one SAC update, shared with the extra loss terms."""
+
+    sac: "SAC"
+    batch: dict[str, torch.Tensor]
+    q: torch.Tensor        # (n, B) online critics on the batch actions (with grad)
+    pi: torch.Tensor       # (B, A) reparameterised sample (grad to actor)
+    pi_mean: torch.Tensor  # (B, A) deterministic action tanh(mu) (grad to actor)
+    logp: torch.Tensor     # (B,)
+    q_pi: torch.Tensor     # (B,) min over critics at pi, critic weights detached (grad to actor only)
+
+
+class LossTerm(nn.Module):
+    """An extra objective added to SAC's losses; may own parameters (and then its own optimizer)."""
+
+    optimizer: torch.optim.Optimizer | None = None
+
+    def loss(self, ctx: UpdateContext) -> tuple[torch.Tensor, dict[str, float]]:
+        raise NotImplementedError
+
+
+class SAC(nn.Module):
+    """Actor, twin critics with targets, temperature; :meth:`update` does one gradient step of all."""
+
+    def __init__(self, obs_dim: int, act_dim: int, cfg: SACConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        self.actor = Actor(obs_dim, act_dim, cfg.hidden)
+        self.critic = TwinQ(obs_dim + act_dim, cfg.hidden)
+        self.critic_target = TwinQ(obs_dim + act_dim, cfg.hidden)
+        self.critic_target.load_state_dict(self.critic.state_dict())
+        self.critic_target.requires_grad_(False)
+        self.log_alpha = nn.Parameter(torch.tensor(math.log(cfg.alpha)), requires_grad=cfg.autotune)
+        self.target_entropy = cfg.target_entropy if cfg.target_entropy is not None else -float(act_dim)
+        groups = [{"params": self.actor.parameters()}, {"params": self.critic.parameters()}]
+        if cfg.autotune:
+            groups.append({"params": [self.log_alpha]})
+        self.optimizer = torch.optim.Adam(groups, lr=cfg.lr)
+        self.q_low = -1.0 / (1.0 - cfg.gamma)
+
+    @property
+    def alpha(self) -> torch.Tensor:
+        return self.log_alpha.detach().exp()
+
+    def _autocast(self):
+        return torch.autocast("cpu", dtype=torch.bfloat16) if self.cfg.bf16 else nullcontext()
+
+    # ------------------------------------------------------------------ losses
+    def critic_loss(self, b: dict[str, torch.Tensor], q: torch.Tensor) -> torch.Tensor:
+        """TD error of every critic against the clipped soft target; a timeout (mask 1) bootstraps."""
+        with torch.no_grad():
+            a2, logp2, _ = self.actor(b["x2"])
+            q2 = self.critic_target(b["x2"], a2).min(0).values - self.alpha * logp2
+            y = b["r"] + self.cfg.gamma * b["mask"] * q2
+            if self.cfg.clip_target:
+                y = y.clamp(self.q_low, 0.0)
+        return (q - y).square().mean(1).sum()
+
+    def actor_loss(self, logp: torch.Tensor, q_pi: torch.Tensor, pi: torch.Tensor) -> torch.Tensor:
+        loss = self.cfg.rl_scale * (self.alpha * logp - q_pi).mean()
+        if self.cfg.action_l2:
+            loss = loss + self.cfg.action_l2 * pi.square().mean()
+        return loss
+
+    def alpha_loss(self, logp: torch.Tensor) -> torch.Tensor:
+        return -(self.log_alpha * (logp.detach() + self.target_entropy)).mean()
+
+    # ------------------------------------------------------------------ update
+    def update(self, batch: dict[str, torch.Tensor], terms: Sequence[LossTerm] = ()) -> dict[str, float]:
+        """One gradient step of critics, actor, temperature and every extra term, from one backward."""
+        with self._autocast():
+            q = self.critic(batch["x"], batch["a"])
+            loss_q = self.critic_loss(batch, q)
+            pi, logp, pi_mean = self.actor(batch["x"])
+            q_pi = self.critic(batch["x"], pi, self.critic.detached_params()).min(0).values
+            loss_pi = self.actor_loss(logp, q_pi, pi)
+            total = loss_q + loss_pi
+            logs = {"loss_q": loss_q.item(), "loss_pi": loss_pi.item(), "q": q.detach().mean().item()}
+            if self.cfg.autotune:
+                total = total + self.alpha_loss(logp)
+                logs["alpha"] = self.alpha.item()
+            ctx = UpdateContext(self, batch, q, pi, pi_mean, logp, q_pi)
+            term_opts = []
+            for term in terms:
+                loss, term_logs = term.loss(ctx)
+                total = total + loss
+                logs.update(term_logs)
+                if term.optimizer is not None:
+                    term_opts.append(term.optimizer)
+        for opt in (self.optimizer, *term_opts):
+            opt.zero_grad(set_to_none=True)
+        total.backward()
+        for opt in (self.optimizer, *term_opts):
+            opt.step()
+        self.soft_update()
+        return logs
+
+    @torch.no_grad()
+    def soft_update(self) -> None:
+        torch._foreach_lerp_(list(self.critic_target.parameters()), list(self.critic.parameters()), self.cfg.tau)
+
+    @torch.no_grad()
+    def q_values(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """min over critics (B,), the score adaptive relabeling uses."""
+        with self._autocast():
+            return self.critic(x, a).min(0).values

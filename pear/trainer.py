@@ -1,0 +1,228 @@
+"""The one environment loop shared by every algorithm: collect an episode, update, re-populate, evaluate.
+
+A run folder holds ``config.json`` (the resolved :class:`~pear.presets.TrainConfig`), ``metrics.jsonl``
+(one row per point of the evaluation grid) and ``checkpoint.pt`` (agent, buffers, RNG states, counters),
+written atomically at every evaluation. Episodes start on explicitly chosen train configurations and
+evaluation uses the deterministic actor on fixed configurations, so on CPU a run is a function of its
+config: the same seed gives the same metrics, and ``resume`` after a kill gives the uninterrupted run's.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+import torch
+
+from pear.agents import EnvSpec, demo_arrays, make_agent
+from pear.errors import DataError, UsageError
+from pear.presets import TrainConfig
+from pear.relabel import DemoArrays
+
+CONFIG, METRICS, CHECKPOINT = "config.json", "metrics.jsonl", "checkpoint.pt"
+#: metrics that legitimately differ between otherwise identical runs
+TIMING_KEYS = ("wall_time", "relabel_time", "steps_per_s")
+
+
+def make_env(name: str):
+    """A registered env by short name or id, or ``package.module:Class`` for a custom one."""
+    if ":" in name:
+        module, _, cls = name.partition(":")
+        try:
+            return getattr(importlib.import_module(module), cls)()
+        except (ImportError, AttributeError) as exc:
+            raise UsageError(f"cannot load env {name!r}: {exc}") from exc
+    import pear.envs
+    return pear.envs.make(name)
+
+
+def load_demos(cfg: TrainConfig) -> list[DemoArrays]:
+    """Successful train-split demos of ``cfg.demos`` (none for algorithms without imitation)."""
+    if not cfg.demos:
+        if cfg.il != "none" or cfg.relabel != "none":
+            raise UsageError(f"algo {cfg.algo} needs demonstrations: pass --demos FILE.h5")
+        return []
+    from pear.data.hdf5 import read_demos
+    if not Path(cfg.demos).exists():
+        raise UsageError(f"demo file not found: {cfg.demos}")
+    demos = demo_arrays(read_demos(cfg.demos, split="train"), cfg.n_demos)
+    if not demos and (cfg.il != "none" or cfg.relabel != "none"):
+        raise DataError(f"{cfg.demos} holds no successful train-split demos")
+    return demos
+
+
+def rollout(env, agent, split: str, index: int, deterministic: bool, learn: bool) -> tuple[bool, float, int]:
+    """One episode on configuration (split, index): (final success, non-stationarity, steps)."""
+    obs, _ = env.reset(options={"split": split, "index": int(index)})
+    agent.reset(obs)
+    steps, terminated, truncated = 0, False, False
+    while not (terminated or truncated):
+        action = agent.act(obs, deterministic)
+        next_obs, _, terminated, truncated, info = env.step(action)
+        agent.observe(obs, action, next_obs, terminated, truncated, learn=learn)
+        obs = next_obs
+        steps += 1
+    agent.end_episode(learn=learn)
+    success = bool(env.success(obs["achieved_goal"], obs["desired_goal"]))
+    ns = agent.episode_nonstationarity() if hasattr(agent, "episode_nonstationarity") else float("nan")
+    return success, ns, steps
+
+
+def evaluate(env, agent, split: str = "test", episodes: int = 100) -> dict[str, float]:
+    """Success rate with the deterministic actor on configurations 0..episodes-1 of ``split``."""
+    results = [rollout(env, agent, split, i, deterministic=True, learn=False) for i in range(episodes)]
+    succ = [r[0] for r in results]
+    ns = [r[1] for r in results if not np.isnan(r[1])]
+    return {"success": float(np.mean(succ)), "nonstationarity": float(np.mean(ns)) if ns else float("nan"),
+            "episodes": episodes}
+
+
+def _atomic_save(obj: Any, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def _write_metrics(path: Path, rows: Sequence[dict]) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    os.replace(tmp, path)
+
+
+class Trainer:
+    """Owns the env, the agent and the run folder; :meth:`run` trains to ``cfg.steps``."""
+
+    def __init__(self, cfg: TrainConfig, out: str | os.PathLike, *, demos: Sequence[DemoArrays] | None = None,
+                 env_factory: Callable[[], Any] | None = None) -> None:
+        self.cfg, self.out = cfg, Path(out)
+        torch.set_num_threads(cfg.threads)
+        torch.manual_seed(cfg.seed)
+        self.rng = np.random.default_rng(cfg.seed)
+        factory = env_factory or (lambda: make_env(cfg.env))
+        self.env, self.eval_env = factory(), factory()
+        self.demos = list(demos) if demos is not None else load_demos(cfg)
+        self.spec = EnvSpec.from_env(self.env, self.demos, cfg.c)
+        self.agent = make_agent(cfg, self.spec, self.demos, self.rng)
+        self.env_steps = self.episodes = 0
+        self.next_eval = 0
+        self.next_repop = 0
+        self.wall = 0.0
+        self.metrics: list[dict[str, Any]] = []
+        self._losses: dict[str, list[float]] = {}
+        self._train_success: list[float] = []
+
+    # ------------------------------------------------------------ checkpoints
+    def state_dict(self) -> dict[str, Any]:
+        return {"config": json.loads(self.cfg.to_json()), "agent": self.agent.state_dict(),
+                "counters": {"env_steps": self.env_steps, "episodes": self.episodes, "next_eval": self.next_eval,
+                             "next_repop": self.next_repop, "wall": self.wall},
+                "metrics": self.metrics, "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
+                "relabel_seconds": getattr(self.agent, "relabel_seconds", 0.0)}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.agent.load_state_dict(state["agent"])
+        c = state["counters"]
+        self.env_steps, self.episodes = c["env_steps"], c["episodes"]
+        self.next_eval, self.next_repop, self.wall = c["next_eval"], c["next_repop"], c["wall"]
+        self.metrics = list(state["metrics"])
+        self.rng.bit_generator.state = state["rng"]
+        torch.set_rng_state(state["torch_rng"])
+        self.agent.relabel_seconds = state["relabel_seconds"]
+
+    def save(self) -> None:
+        _atomic_save(self.state_dict(), self.out / CHECKPOINT)
+        _write_metrics(self.out / METRICS, self.metrics)
+
+    def resume(self) -> bool:
+        """Load the run folder's checkpoint if there is one (config must match); False otherwise."""
+        path = self.out / CHECKPOINT
+        if not path.exists():
+            return False
+        try:
+            state = torch.load(path, weights_only=False)
+        except Exception as exc:  # a torn or foreign file: the atomic writer never leaves one
+            raise DataError(f"cannot read checkpoint {path}: {exc}") from exc
+        if state["config"] != json.loads(self.cfg.to_json()):
+            raise UsageError(f"{self.out} was started with another config; use a new --out or the same options")
+        self.load_state_dict(state)
+        return True
+
+    # ------------------------------------------------------------ loop
+    def _evaluate(self, final: bool) -> dict[str, Any]:
+        cfg = self.cfg
+        test = evaluate(self.eval_env, self.agent, "test", cfg.final_eval_episodes if final else cfg.eval_episodes)
+        train = evaluate(self.eval_env, self.agent, "train", cfg.eval_train_episodes)
+        row: dict[str, Any] = {
+            "step": self.next_eval if not final else self.env_steps, "env_steps": self.env_steps,
+            "episodes": self.episodes, "test_success": test["success"], "test_episodes": test["episodes"],
+            "train_success": train["success"], "nonstationarity": test["nonstationarity"],
+            "rollout_success": float(np.mean(self._train_success)) if self._train_success else float("nan"),
+        }
+        row.update({k: float(np.mean(v)) for k, v in sorted(self._losses.items())})
+        row.update(wall_time=round(self.wall, 2), relabel_time=round(getattr(self.agent, "relabel_seconds", 0.0), 3))
+        self._losses, self._train_success = {}, []
+        return row
+
+    def run(self, progress: Callable[[int, dict | None], None] | None = None) -> list[dict[str, Any]]:
+        """Train until ``cfg.steps`` env steps, then a final evaluation with ``final_eval_episodes``."""
+        cfg = self.cfg
+        self.out.mkdir(parents=True, exist_ok=True)
+        (self.out / CONFIG).write_text(cfg.to_json())
+        t0 = time.perf_counter() - self.wall
+        p = cfg.repopulate_every
+        while True:
+            if self.env_steps >= self.next_repop and (self.next_repop == 0 or p > 0):
+                self.agent.repopulate()
+                self.next_repop = self.env_steps + p if p > 0 else float("inf")
+            if self.env_steps >= self.next_eval and self.env_steps < cfg.steps:
+                self.wall = time.perf_counter() - t0
+                self.metrics.append(self._evaluate(final=False))
+                self.next_eval += cfg.eval_every
+                self.wall = time.perf_counter() - t0
+                self.save()
+                if progress:
+                    progress(self.env_steps, self.metrics[-1])
+            if self.env_steps >= cfg.steps:
+                break
+            index = self.rng.integers(100)
+            success, ns, steps = rollout(self.env, self.agent, "train", index, deterministic=False, learn=True)
+            self.env_steps += steps
+            self.episodes += 1
+            self._train_success.append(float(success))
+            for k, v in self.agent.update(cfg.updates_per_episode).items():
+                self._losses.setdefault(k, []).append(v)
+            if progress:
+                progress(self.env_steps, None)
+        if not self.metrics or self.metrics[-1].get("final") is not True:
+            self.wall = time.perf_counter() - t0
+            row = self._evaluate(final=True)
+            row["final"] = True
+            self.metrics.append(row)
+            self.wall = time.perf_counter() - t0
+            self.save()
+            if progress:
+                progress(self.env_steps, row)
+        return self.metrics
+
+
+def load_run(run: str | os.PathLike, *, demos_path: str | None = None):
+    """(trainer, config) of a run folder with its checkpoint loaded, for eval and relabel."""
+    run = Path(run)
+    if not (run / CONFIG).exists() or not (run / CHECKPOINT).exists():
+        raise UsageError(f"{run} is not a run folder (needs {CONFIG} and {CHECKPOINT})")
+    cfg = TrainConfig.from_dict(json.loads((run / CONFIG).read_text()))
+    if demos_path:
+        cfg.demos = demos_path
+    demos = load_demos(cfg) if cfg.demos and Path(cfg.demos).exists() else []
+    trainer = Trainer(cfg, run, demos=demos)
+    try:
+        state = torch.load(run / CHECKPOINT, weights_only=False)
+    except Exception as exc:
+        raise DataError(f"cannot read checkpoint {run / CHECKPOINT}: {exc}") from exc
+    trainer.load_state_dict(state)
+    return trainer, cfg
