@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Set up a fresh machine: a virtual environment in .venv with the CPU build of PyTorch and this project,
+# then (unless --no-demo) a small end-to-end job on the default environment.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+demo=1
+[ "${1:-}" = "--no-demo" ] && demo=0
+PY="${PYTHON:-python3}"
+
+# Offscreen rendering (pear render, render tests) needs OSMesa; best effort, never fatal.
+if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ] && ! ldconfig -p | grep -q libOSMesa; then
+  (apt-get install -y -qq libosmesa6 >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq libosmesa6; } >/dev/null 2>&1) \
+    || echo "warning: could not install libosmesa6; rendering tests will be skipped" >&2
+fi
+
+[ -x .venv/bin/python ] || "$PY" -m venv .venv
+.venv/bin/python -m pip install -q --upgrade pip 2>&1 | grep -v "is ignored" || true
+# The CPU wheel first: an unpinned torch would pull a multi-GB CUDA build.
+.venv/bin/python -m pip install -q torch==2.13.0 2>&1 | grep -v "is ignored" || true
+.venv/bin/python -m pip install -q -e '.[test,bench]' 2>&1 | grep -v "is ignored" || true
+.venv/bin/python -c "import torch, mujoco, pear.envs; print('installed: torch', torch.__version__, '| mujoco', mujoco.__version__, '| envs', ', '.join(pear.envs.REGISTRY))"
+
+if [ "$demo" = 1 ]; then
+  .venv/bin/pear collect --env maze --episodes 10 --seed 0 --out data/maze_demo.h5 --overwrite
+  .venv/bin/pear dataset validate data/maze_demo.h5
+  .venv/bin/pear dataset info data/maze_demo.h5
+fi
