@@ -31,6 +31,7 @@ COMMAND_MODULES = [
     "pear_cli.dataset",
     "pear_cli.bench",
     "pear_cli.render",
+    "pear_cli.report",
 ]
 
 

@@ -1,0 +1,175 @@
+"""Plots and tables over run folders: success curves (mean and range over seeds), final-success tables
+with an IQM and its bootstrap confidence interval, non-stationarity curves, subgoal pictures.
+
+A run folder is what ``pear train`` writes: ``config.json`` (with ``algo``, ``env``, ``seed``) and
+``metrics.jsonl`` (one row per point of the evaluation grid, ``env_steps`` and ``test_success`` at least).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+from pear.errors import DataError, UsageError
+
+
+@dataclass
+class Run:
+    path: Path
+    env: str
+    algo: str
+    seed: int
+    rows: list[dict[str, Any]]
+
+    def series(self, key: str) -> tuple[np.ndarray, np.ndarray]:
+        rows = [r for r in self.rows if key in r and not r.get("final")]
+        return (np.array([r["env_steps"] for r in rows], dtype=float),
+                np.array([r[key] for r in rows], dtype=float))
+
+    def final(self, key: str = "test_success") -> float:
+        rows = [r for r in self.rows if key in r]
+        if not rows:
+            raise DataError(f"{self.path}: no {key!r} in metrics.jsonl")
+        finals = [r for r in rows if r.get("final")]
+        return float((finals or rows)[-1][key])
+
+
+def load_run(path: str | Path) -> Run:
+    """Read one run folder (config.json + metrics.jsonl)."""
+    path = Path(path)
+    cfg_file, met_file = path / "config.json", path / "metrics.jsonl"
+    if not cfg_file.exists() or not met_file.exists():
+        raise UsageError(f"{path} is not a run folder (needs config.json and metrics.jsonl)")
+    try:
+        cfg = json.loads(cfg_file.read_text())
+        rows = [json.loads(line) for line in met_file.read_text().splitlines() if line.strip()]
+    except json.JSONDecodeError as exc:
+        raise DataError(f"{path}: unreadable JSON ({exc})") from None
+    if not rows:
+        raise DataError(f"{met_file} holds no evaluation rows")
+    return Run(path, str(cfg.get("env")), str(cfg.get("algo")), int(cfg.get("seed", 0)), rows)
+
+
+def find_runs(roots: Iterable[str | Path]) -> list[Run]:
+    """Run folders at or below the given paths (each holding metrics.jsonl)."""
+    runs: list[Run] = []
+    for root in roots:
+        root = Path(root)
+        if not root.exists():
+            raise UsageError(f"no such folder: {root}")
+        folders = [root] if (root / "metrics.jsonl").exists() else sorted(p.parent for p in root.rglob("metrics.jsonl"))
+        runs.extend(load_run(f) for f in folders)
+    if not runs:
+        raise UsageError("no run folders found (folders with config.json and metrics.jsonl)")
+    return runs
+
+
+def iqm(values: np.ndarray) -> float:
+    """Interquartile mean: the mean of the middle 50% (rliable's robust aggregate)."""
+    v = np.sort(np.asarray(values, dtype=float))
+    n = len(v)
+    lo, hi = int(np.floor(0.25 * n)), int(np.ceil(0.75 * n))
+    return float(v[lo:hi].mean()) if hi > lo else float(v.mean())
+
+
+def bootstrap_ci(values: np.ndarray, stat=iqm, n_boot: int = 2000, level: float = 0.95,
+                 seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap confidence interval of ``stat`` over runs (resampling seeds)."""
+    v = np.asarray(values, dtype=float)
+    rng = np.random.default_rng(seed)
+    stats = np.array([stat(v[rng.integers(len(v), size=len(v))]) for _ in range(n_boot)])
+    a = (1 - level) / 2
+    return float(np.quantile(stats, a)), float(np.quantile(stats, 1 - a))
+
+
+def group(runs: list[Run]) -> dict[tuple[str, str], list[Run]]:
+    out: dict[tuple[str, str], list[Run]] = {}
+    for r in runs:
+        out.setdefault((r.env, r.algo), []).append(r)
+    return {k: sorted(v, key=lambda r: r.seed) for k, v in sorted(out.items())}
+
+
+def summary(runs: list[Run], key: str = "test_success") -> list[dict[str, Any]]:
+    """One row per (env, algo): final success mean, min, max, IQM and its 95% bootstrap CI over seeds."""
+    rows = []
+    for (env, algo), members in group(runs).items():
+        finals = np.array([r.final(key) for r in members])
+        lo, hi = bootstrap_ci(finals)
+        rows.append({
+            "env": env, "algo": algo, "seeds": [r.seed for r in members], "n": len(members), "metric": key,
+            "mean": float(finals.mean()), "min": float(finals.min()), "max": float(finals.max()),
+            "iqm": iqm(finals), "iqm_ci95": [lo, hi],
+            "env_steps": int(max(r.rows[-1].get("env_steps", 0) for r in members)),
+            "wall_time_s": float(np.mean([r.rows[-1].get("wall_time", np.nan) for r in members])),
+        })
+    return rows
+
+
+def aligned(members: list[Run], key: str) -> tuple[np.ndarray, np.ndarray]:
+    """Curves of several seeds on their common step grid: (steps, values[seed, step])."""
+    series = [m.series(key) for m in members]
+    common = sorted(set.intersection(*(set(s[0].tolist()) for s in series))) if series else []
+    if not common:
+        return np.array([]), np.zeros((len(series), 0))
+    steps = np.array(common)
+    vals = np.stack([np.interp(steps, x, y) for x, y in series])
+    return steps, vals
+
+
+def plot_curves(runs: list[Run], out_dir: Path, key: str = "test_success", ylabel: str = "test success rate") -> list[Path]:
+    """One figure per env: mean line and min-max band over seeds, one colour per algorithm."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    by_env: dict[str, list[tuple[str, list[Run]]]] = {}
+    for (env, algo), members in group(runs).items():
+        by_env.setdefault(env, []).append((algo, members))
+    written = []
+    for env, algos in by_env.items():
+        fig, ax = plt.subplots(figsize=(5, 3.4))
+        for algo, members in algos:
+            steps, vals = aligned(members, key)
+            if not len(steps):
+                continue
+            line, = ax.plot(steps, vals.mean(0), label=f"{algo} (n={len(members)})")
+            ax.fill_between(steps, vals.min(0), vals.max(0), color=line.get_color(), alpha=0.2)
+        ax.set_xlabel("env steps")
+        ax.set_ylabel(ylabel)
+        ax.set_title(env)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = out_dir / f"{key}_{env}.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def markdown_table(rows: list[dict[str, Any]]) -> str:
+    lines = ["| env | algo | seeds | final mean | range | IQM [95% CI] | env steps |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['env']} | {r['algo']} | {r['n']} | {r['mean']:.2f} | {r['min']:.2f}–{r['max']:.2f} | "
+                     f"{r['iqm']:.2f} [{r['iqm_ci95'][0]:.2f}, {r['iqm_ci95'][1]:.2f}] | {r['env_steps']} |")
+    return "\n".join(lines) + "\n"
+
+
+def build_report(roots: Iterable[str | Path], out_dir: str | Path) -> dict[str, Any]:
+    """Everything `pear report` writes: curves, non-stationarity curves, summary.json and summary.md."""
+    runs = find_runs(roots)
+    out_dir = Path(out_dir)
+    figures = plot_curves(runs, out_dir)
+    if any("nonstationarity" in r for run in runs for r in run.rows):
+        figures += plot_curves(runs, out_dir, "nonstationarity", "subgoal distance after c steps")
+    rows = summary(runs)
+    (out_dir / "summary.json").write_text(json.dumps(rows, indent=2))
+    (out_dir / "summary.md").write_text(markdown_table(rows))
+    return {"runs": len(runs), "summary": rows, "figures": [str(f) for f in figures],
+            "tables": [str(out_dir / "summary.json"), str(out_dir / "summary.md")]}
