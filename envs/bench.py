@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import time
 from typing import Any
 
@@ -35,7 +37,8 @@ def env_rate(env: Any, n: int, seed: int = 0) -> float:
 
 def make_reference(env_id: str) -> Any:
     """A Gymnasium(-Robotics) environment used as a speed reference, unwrapped."""
-    import gymnasium_robotics  # noqa: F401  (registers the Fetch ids)
+    with contextlib.redirect_stderr(io.StringIO()):  # it prints an unrelated Adroit notice at import
+        import gymnasium_robotics
 
     gym.register_envs(gymnasium_robotics)
     return gym.make(env_id).unwrapped
