@@ -1,0 +1,326 @@
+"""Four-room maze: a closed Fetch gripper slides over a table between random walls (paper appendix).
+
+The scene is composed at run time from the Fetch assets that ship inside gymnasium-robotics
+(``robot.xml`` and ``shared.xml`` are included by absolute path, nothing is copied). The full 7-DOF arm
+is simulated; the base, torso, head and finger joints are removed (they are passive or locked in this
+task), so the fingers stay closed and only the arm moves. A mocap body welded to the gripper follows
+``gripper + 0.05 * a[:2]`` in the plane at a fixed height; ``a[2]`` and ``a[3]`` are ignored.
+
+Layout (the appendix, on a W x H = 11 x 11 grid of 4.6 cm cells, the authors' block size): the outer
+ring of cells is a border wall, so the appendix's gate ranges are exactly the inner part of each wall
+segment. One vertical wall fills column ``W_P`` and one horizontal wall row ``H_P``; the appendix draws
+them from [1, W-2] and the gates from [1, W_P-1], [W_P+1, W-2] (horizontal wall) and [1, H_P-1],
+[H_P+1, H-2] (vertical wall). Only W_P in [2, W-3] leaves both gate ranges (and both rooms) non-empty,
+so that is the range drawn. Walls are 121 pre-declared 4.6 x 4.6 x 4 cm box geoms, one per cell;
+a cell without wall has its block switched off (no collision, fully transparent).
+
+Grid convention: ``wall_grid()[i, j]`` is cell column ``i`` (along x) and row ``j`` (along y); the
+observation holds it flattened in C order (``i * H + j``).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from typing import Any, ClassVar, Hashable
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from pear.envs.base import PearGoalEnv
+from pear.errors import UsageError
+
+W = H = 11
+CELL = 0.046
+BLOCK_HEIGHT = 0.04
+TABLE_TOP = 0.4
+#: grid centre on the table, placed so the arm reaches every inner cell at table height
+GRID_CENTER = (1.27, 0.75)
+#: height of the gripper point (grip site) above the table: fingertips about 6 mm above the table
+GRIP_HEIGHT = 0.025
+#: mocap orientation of the Fetch envs: gripper pointing down
+DOWN_QUAT = (0.7071067811865476, 0.0, 0.7071067811865476, 0.0)
+#: physics steps that bring the arm from its home pose to rest over a start cell
+SETTLE_STEPS = 600
+GOAL_MODES = ("random", "fixed")
+
+# configuration vector layout
+_CFG_FIELDS = ("wall_col", "wall_row", "gate_left_i", "gate_right_i", "gate_low_j", "gate_high_j",
+               "start_i", "start_j", "goal_i", "goal_j")
+
+
+def _fetch_asset_dir() -> str:
+    """Folder of gymnasium-robotics' MuJoCo assets, found without importing the package (slow, noisy)."""
+    spec = importlib.util.find_spec("gymnasium_robotics")
+    if spec is None or not spec.submodule_search_locations:
+        raise UsageError("the maze env needs gymnasium-robotics for the Fetch assets")
+    return os.path.join(list(spec.submodule_search_locations)[0], "envs", "assets")
+
+
+def _scene_xml() -> str:
+    assets = _fetch_asset_dir()
+    fetch = os.path.join(assets, "fetch")
+    half = W * CELL / 2 + 0.03
+    cx, cy = GRID_CENTER
+    return f"""<mujoco model="pear_maze">
+  <compiler angle="radian" meshdir="{assets}/stls/fetch" texturedir="{assets}/textures"/>
+  <option timestep="0.002"><flag warmstart="enable"/></option>
+  <include file="{fetch}/shared.xml"/>
+  <visual><global offwidth="1024" offheight="1024"/></visual>
+  <worldbody>
+    <geom name="floor0" pos="0.8 0.75 0" size="0.85 0.7 1" type="plane" condim="3" material="floor_mat"/>
+    <include file="{fetch}/robot.xml"/>
+    <geom name="table0" pos="{cx} {cy} {TABLE_TOP / 2}" size="{half} {half} {TABLE_TOP / 2}" type="box"
+          material="table_mat"/>
+    <light directional="true" ambient="0.2 0.2 0.2" diffuse="0.8 0.8 0.8" specular="0.3 0.3 0.3"
+           castshadow="false" pos="0 0 4" dir="0 0 -1" name="light0"/>
+  </worldbody>
+</mujoco>"""
+
+
+#: joints removed from the Fetch model: the base is fixed, torso and head are irrelevant, fingers closed
+_LOCKED_JOINTS = ("robot0:slide0", "robot0:slide1", "robot0:slide2", "robot0:torso_lift_joint",
+                  "robot0:head_pan_joint", "robot0:head_tilt_joint",
+                  "robot0:r_gripper_finger_joint", "robot0:l_gripper_finger_joint")
+
+
+class MazeEnv(PearGoalEnv):
+    """Four-room maze navigation with the Fetch gripper fixed at table height."""
+
+    name = "maze"
+    delta = 0.05
+    c = 15
+    horizon = 225
+    n_substeps = 20
+    task = "Move the closed gripper through the gates of the four-room maze to the red goal."
+
+    grid_shape: ClassVar[tuple[int, int]] = (W, H)
+    cell_size: ClassVar[float] = CELL
+
+    def __init__(self, goal_mode: str = "random", render_mode: str | None = None,
+                 width: int = 480, height: int = 480) -> None:
+        if goal_mode not in GOAL_MODES:
+            raise UsageError(f"goal_mode must be one of {GOAL_MODES}, got {goal_mode!r}")
+        self.goal_mode = goal_mode
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+        super().__init__(render_mode=render_mode, width=width, height=height)
+
+    # ------------------------------------------------------------------ model
+    def _build_model(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        spec = mujoco.MjSpec.from_string(_scene_xml())
+        for name in _LOCKED_JOINTS:
+            spec.delete(spec.joint(name))
+        # the positions the Fetch envs give these joints at reset, now fixed
+        spec.body("robot0:base_link").pos = [0.2869 + 0.405, 0.2641 + 0.48, 0.0]
+        spec.body("robot0:torso_lift_link").pos = [-0.0869, 0.0, 0.3774 + 0.0386]
+        x0, y0 = self.grid_origin
+        for i in range(W):
+            for j in range(H):
+                spec.worldbody.add_geom(
+                    name=f"block_{i}_{j}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                    pos=[x0 + (i + 0.5) * CELL, y0 + (j + 0.5) * CELL, TABLE_TOP + BLOCK_HEIGHT / 2],
+                    size=[CELL / 2, CELL / 2, BLOCK_HEIGHT / 2], rgba=[0.45, 0.3, 0.2, 1.0],
+                )  # compiled colliding: MuJoCo leaves geoms that cannot collide at compile time out for good
+        model = spec.compile()
+        data = mujoco.MjData(model)
+        model.eq_data[0, 3:10] = [0, 0, 0, 1, 0, 0, 0]  # weld: gripper frame = mocap frame (as the Fetch envs)
+        self._grip_id = model.site("robot0:grip").id
+        self._mocap_id = int(model.body("robot0:mocap").mocapid[0])
+        self._block_ids = np.array([model.geom(f"block_{i}_{j}").id for i in range(W) for j in range(H)])
+        self._block_rgba = model.geom_rgba[self._block_ids].copy()
+        # the arm reaches over the table from one side: draw it translucent so the camera sees the maze
+        gripper = [model.body(b).id for b in ("robot0:gripper_link", "robot0:r_gripper_finger_link",
+                                                "robot0:l_gripper_finger_link")]
+        arm = np.array([model.body(b).name.startswith("robot0:") and b not in gripper for b in model.geom_bodyid])
+        model.geom_rgba[arm, 3] = 0.3
+        model.geom_rgba[model.geom_bodyid == model.body("robot0:mocap").id, 3] = 0.0  # hide the mocap's axis lines
+        # grip site below the gripper frame when pointing down: mocap height that puts it at GRIP_HEIGHT
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, np.array(DOWN_QUAT))
+        site_offset = rot.reshape(3, 3) @ model.site_pos[self._grip_id]
+        self.goal_height = TABLE_TOP + GRIP_HEIGHT
+        self._mocap_z = self.goal_height - site_offset[2]
+        self._grid = np.zeros((W, H), dtype=bool)
+        self._obs_buf = np.zeros(3 + W * H)
+        self._set_blocks(self._grid, model)
+        self._start_cache: dict[tuple[int, int], np.ndarray] = {}
+        self._home_qpos = self._settle(model, data, np.zeros(model.nq), self.cell_center(W // 2, H // 2), 3 * SETTLE_STEPS)
+        self._half_extents = self._finger_half_extents(model, data)
+        return model, data
+
+    def _settle(self, model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray, target: np.ndarray,
+                steps: int) -> np.ndarray:
+        """Arm joint positions at rest with the gripper over ``target`` (walls off; a pure function of its inputs)."""
+        mujoco.mj_resetData(model, data)
+        data.qpos[:] = qpos
+        data.mocap_pos[self._mocap_id] = [target[0], target[1], self._mocap_z]
+        data.mocap_quat[self._mocap_id] = DOWN_QUAT
+        mujoco.mj_step(model, data, nstep=steps)
+        return data.qpos.copy()
+
+    def _finger_half_extents(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        """xy half-extents of the closed fingers around the grip point (the part that meets the walls)."""
+        mujoco.mj_forward(model, data)
+        grip = data.site_xpos[self._grip_id]
+        ext = np.zeros(2)
+        for name in ("robot0:r_gripper_finger_link", "robot0:l_gripper_finger_link"):
+            g = model.geom(name).id
+            half = np.abs(data.geom_xmat[g].reshape(3, 3)) @ model.geom_size[g]
+            ext = np.maximum(ext, np.abs(data.geom_xpos[g][:2] - grip[:2]) + half[:2])
+        return ext
+
+    # ------------------------------------------------------------ configuration
+    def _pool_variant(self) -> Hashable:
+        return self.goal_mode
+
+    def _sample_config(self, rng: np.random.Generator) -> np.ndarray:
+        wc = int(rng.integers(2, W - 2))  # [2, W-3]
+        wr = int(rng.integers(2, H - 2))
+        gates = [int(rng.integers(1, wc)), int(rng.integers(wc + 1, W - 1)),
+                 int(rng.integers(1, wr)), int(rng.integers(wr + 1, H - 1))]
+        if self.goal_mode == "fixed":
+            start, goal = (1, 1), (W - 2, H - 2)
+        else:
+            rooms = self._rooms(wc, wr)
+            r_start = int(rng.integers(4))
+            r_goal = (r_start + 1 + int(rng.integers(3))) % 4
+            start, goal = (self._random_cell(rng, rooms[r]) for r in (r_start, r_goal))
+        return np.array([wc, wr, *gates, *start, *goal], dtype=np.float64)
+
+    @staticmethod
+    def _rooms(wc: int, wr: int) -> list[tuple[int, int, int, int]]:
+        """Inclusive cell ranges (i0, i1, j0, j1) of the four rooms."""
+        xs = [(1, wc - 1), (wc + 1, W - 2)]
+        ys = [(1, wr - 1), (wr + 1, H - 2)]
+        return [(x[0], x[1], y[0], y[1]) for y in ys for x in xs]
+
+    @staticmethod
+    def _random_cell(rng: np.random.Generator, room: tuple[int, int, int, int]) -> tuple[int, int]:
+        return int(rng.integers(room[0], room[1] + 1)), int(rng.integers(room[2], room[3] + 1))
+
+    @staticmethod
+    def layout_grid(config: np.ndarray) -> np.ndarray:
+        """(W, H) bool wall grid of a configuration vector."""
+        wc, wr, gl, gr, gd, gu = (int(v) for v in np.rint(config[:6]))
+        grid = np.zeros((W, H), dtype=bool)
+        grid[[0, -1], :] = grid[:, [0, -1]] = True
+        grid[wc, :] = grid[:, wr] = True
+        grid[gl, wr] = grid[gr, wr] = grid[wc, gd] = grid[wc, gu] = False
+        return grid
+
+    def _apply_config(self, config: np.ndarray) -> np.ndarray:
+        cfg = np.rint(config).astype(int)
+        start, goal = (int(cfg[6]), int(cfg[7])), (int(cfg[8]), int(cfg[9]))
+        qpos = self._start_cache.get(start)
+        if qpos is None:
+            self._set_blocks(np.zeros((W, H), dtype=bool), self.model)
+            qpos = self._settle(self.model, self.data, self._home_qpos, self.cell_center(*start), SETTLE_STEPS)
+            self._start_cache[start] = qpos
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = qpos
+        self.data.mocap_pos[self._mocap_id] = [*self.cell_center(*start)[:2], self._mocap_z]
+        self.data.mocap_quat[self._mocap_id] = DOWN_QUAT
+        self._set_blocks(self.layout_grid(cfg), self.model)
+        return self.cell_center(*goal)
+
+    def _set_blocks(self, grid: np.ndarray, model: mujoco.MjModel) -> None:
+        """Switch each block on (colliding, opaque) or off (no collision, invisible) as the grid says."""
+        on = grid.ravel()
+        model.geom_contype[self._block_ids] = on
+        model.geom_conaffinity[self._block_ids] = on
+        model.geom_rgba[self._block_ids, 3] = self._block_rgba[:, 3] * on
+        self._grid = grid.copy()
+        self._obs_buf[3:] = on
+
+    # ---------------------------------------------------------------- step hooks
+    def _set_action(self, action: np.ndarray) -> None:
+        grip = self.data.site_xpos[self._grip_id]
+        mocap = self.data.mocap_pos[self._mocap_id]
+        mocap[0] = grip[0] + 0.05 * action[0]
+        mocap[1] = grip[1] + 0.05 * action[1]
+        mocap[2] = self._mocap_z
+
+    def _simulate(self) -> None:
+        mujoco.mj_step(self.model, self.data, nstep=self.n_substeps)
+        mujoco.mj_kinematics(self.model, self.data)  # observe the state reached, not the one before the last substep
+
+    def _observation(self) -> np.ndarray:
+        self._obs_buf[:3] = self.data.site_xpos[self._grip_id]
+        return self._obs_buf
+
+    def _achieved_goal(self) -> np.ndarray:
+        return self.data.site_xpos[self._grip_id]
+
+    # ------------------------------------------------------- privileged facts
+    @property
+    def grid_origin(self) -> tuple[float, float]:
+        """World xy of the grid's lower-left corner."""
+        return GRID_CENTER[0] - W * CELL / 2, GRID_CENTER[1] - H * CELL / 2
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) xy of the free workspace: the grid inside the border ring."""
+        x0, y0 = self.grid_origin
+        return np.array([x0 + CELL, y0 + CELL]), np.array([x0 + (W - 1) * CELL, y0 + (H - 1) * CELL])
+
+    @property
+    def gripper_half_extents(self) -> np.ndarray:
+        """xy half-size of the gripper footprint around the grip point (axis-aligned, orientation fixed)."""
+        return self._half_extents.copy()
+
+    @property
+    def config_vector(self) -> np.ndarray:
+        """The current configuration: wall column/row, four gates, start cell, goal cell (see ``layout``)."""
+        return self._config.copy()
+
+    def layout(self) -> dict[str, Any]:
+        """The current configuration by name (cells as (i, j) = (column, row))."""
+        v = [int(x) for x in np.rint(self._config)]
+        f = dict(zip(_CFG_FIELDS, v))
+        return {
+            "wall_col": f["wall_col"], "wall_row": f["wall_row"],
+            "gates": [(f["gate_left_i"], f["wall_row"]), (f["gate_right_i"], f["wall_row"]),
+                      (f["wall_col"], f["gate_low_j"]), (f["wall_col"], f["gate_high_j"])],
+            "start": (f["start_i"], f["start_j"]), "goal": (f["goal_i"], f["goal_j"]),
+        }
+
+    def wall_grid(self) -> np.ndarray:
+        """(W, H) bool: True where a wall block stands (index [column i, row j])."""
+        return self._grid.copy()
+
+    def cell_center(self, i: int, j: int) -> np.ndarray:
+        """World xyz of the centre of cell (i, j) at gripper height."""
+        x0, y0 = self.grid_origin
+        return np.array([x0 + (i + 0.5) * CELL, y0 + (j + 0.5) * CELL, self.goal_height])
+
+    def cell_of(self, xy: np.ndarray) -> tuple[int, int]:
+        """Grid cell (i, j) containing world point xy."""
+        x0, y0 = self.grid_origin
+        return int((xy[0] - x0) // CELL), int((xy[1] - y0) // CELL)
+
+    def wall_boxes(self) -> np.ndarray:
+        """(M, 4) axis-aligned boxes [xmin, ymin, xmax, ymax] of the wall blocks in use."""
+        i, j = np.nonzero(self._grid)
+        x0, y0 = self.grid_origin
+        return np.stack([x0 + i * CELL, y0 + j * CELL, x0 + (i + 1) * CELL, y0 + (j + 1) * CELL], axis=1)
+
+    def is_free(self, xy: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Whether the gripper footprint (grown by ``margin``) centred at xy touches no wall (vectorised)."""
+        xy = np.asarray(xy, dtype=np.float64)
+        boxes = self.wall_boxes()
+        grow = self._half_extents + margin
+        lo, hi = boxes[:, :2] - grow, boxes[:, 2:] + grow
+        p = xy[..., None, :]
+        inside = np.all((p > lo) & (p < hi), axis=-1)
+        return ~np.any(inside, axis=-1)
+
+    def gripper_pos(self) -> np.ndarray:
+        """World xyz of the grip point (the achieved goal)."""
+        return self.data.site_xpos[self._grip_id].copy()
+
+    # --------------------------------------------------------------- rendering
+    def _camera(self) -> dict[str, Any]:
+        """Nearly straight down, x to the right and y up (the layout as ``wall_grid().T[::-1]`` prints)."""
+        return {"lookat": np.array([GRID_CENTER[0], GRID_CENTER[1], TABLE_TOP]), "distance": 0.95,
+                "azimuth": 90.0, "elevation": -80.0}
