@@ -1,0 +1,214 @@
+"""Maze env layout rules, physical walls, rendering, and the RRT expert (success, validity, determinism)."""
+
+from collections import deque
+
+import numpy as np
+import pytest
+
+import pear.envs
+from pear.envs.maze import GOAL_MODES, MazeEnv
+from pear.errors import UsageError
+from pear.experts import make_expert
+from pear.experts.maze import RRTExpert
+
+W, H = MazeEnv.grid_shape
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = pear.envs.make("maze")
+    yield e
+    e.close()
+
+
+def all_configs(mode):
+    pool = MazeEnv(goal_mode=mode).config_pool()
+    return np.concatenate([pool[s] for s in ("train", "valid", "test")])
+
+
+def fields(cfg):
+    wc, wr, gl, gr, gd, gu, si, sj, gi, gj = (int(v) for v in np.rint(cfg))
+    return wc, wr, (gl, gr, gd, gu), (si, sj), (gi, gj)
+
+
+def room(cell, wc, wr):
+    return (cell[0] > wc, cell[1] > wr)
+
+
+def reachable(grid, start, goal):
+    seen, todo = {start}, deque([start])
+    while todo:
+        i, j = todo.popleft()
+        for n in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
+            if not grid[n] and n not in seen:
+                seen.add(n)
+                todo.append(n)
+    return goal in seen
+
+
+@pytest.mark.parametrize("mode", GOAL_MODES)
+def test_layout_rules_hold_for_all_300_configurations(mode):
+    for cfg in all_configs(mode):
+        wc, wr, (gl, gr, gd, gu), start, goal = fields(cfg)
+        # the appendix's ranges; W_P in [2, W-3] is the part of [1, W-2] that leaves every gate range non-empty
+        assert 2 <= wc <= W - 3 and 2 <= wr <= H - 3
+        assert 1 <= gl <= wc - 1 and wc + 1 <= gr <= W - 2 and 1 <= gd <= wr - 1 and wr + 1 <= gu <= H - 2
+        grid = MazeEnv.layout_grid(cfg)
+        assert grid[[0, -1], :].all() and grid[:, [0, -1]].all()  # border ring
+        inner = grid[1:-1, 1:-1].copy()
+        gates = [(gl, wr), (gr, wr), (wc, gd), (wc, gu)]
+        assert not any(grid[g] for g in gates)
+        for g in gates:
+            inner[g[0] - 1, g[1] - 1] = True
+        expected = np.zeros_like(inner)
+        expected[wc - 1, :] = expected[:, wr - 1] = True
+        np.testing.assert_array_equal(inner, expected)  # walls = one column + one row, minus the four gates
+        assert not grid[start] and not grid[goal] and start != goal
+        assert reachable(grid, start, goal)
+        if mode == "fixed":
+            assert start == (1, 1) and goal == (W - 2, H - 2)
+        else:
+            assert wc not in (start[0], goal[0]) and wr not in (start[1], goal[1])  # in rooms, not in gates
+            assert room(start, wc, wr) != room(goal, wc, wr)
+
+
+def test_goal_modes_give_different_pools_and_bad_mode_is_rejected():
+    with pytest.raises(UsageError):
+        MazeEnv(goal_mode="nope")
+    fixed = MazeEnv(goal_mode="fixed")
+    assert fixed._pool_variant() == "fixed"
+    assert not np.array_equal(fixed.config_pool()["train"], pear.envs.make("maze").config_pool()["train"])
+
+
+def test_gate_is_wider_than_the_gripper(env):
+    clearance = env.cell_size - 2 * env.gripper_half_extents.max()
+    assert clearance > 0.012  # at least 6 mm on each side of the closed fingers
+
+
+@pytest.mark.parametrize("index", [0, 17, 42])
+def test_reset_sets_blocks_observation_and_goal(env, index):
+    obs, _ = env.reset(options={"split": "train", "index": index})
+    lay, grid = env.layout(), env.wall_grid()
+    np.testing.assert_array_equal(grid, MazeEnv.layout_grid(env.config_vector))
+    assert obs["observation"].shape == (124,)
+    np.testing.assert_array_equal(obs["observation"][3:], grid.ravel().astype(float))
+    np.testing.assert_array_equal(obs["observation"][:3], obs["achieved_goal"])
+    np.testing.assert_allclose(obs["desired_goal"], env.cell_center(*lay["goal"]))
+    assert obs["desired_goal"][2] == env.goal_height
+    np.testing.assert_allclose(obs["achieved_goal"], env.cell_center(*lay["start"]), atol=2e-3)
+    assert env.cell_of(obs["achieved_goal"]) == lay["start"]
+    blocks = env._block_ids.reshape(W, H)
+    on = grid.astype(int)
+    np.testing.assert_array_equal(env.model.geom_contype[blocks], on)
+    np.testing.assert_array_equal(env.model.geom_conaffinity[blocks], on)
+    assert np.all((env.model.geom_rgba[blocks, 3] > 0) == grid)
+    assert env.is_free(obs["achieved_goal"][:2]) and env.is_free(obs["desired_goal"][:2])
+
+
+def _push(env, split, index, direction, steps=40):
+    obs, _ = env.reset(options={"split": split, "index": index})
+    trace = [obs["achieved_goal"]]
+    a = np.zeros(4, dtype=np.float32)
+    a[: 2] = direction
+    for _ in range(steps):
+        obs, *_ = env.step(a)
+        trace.append(obs["achieved_goal"])
+    return np.stack(trace)
+
+
+def _find(env, pred):
+    for split in ("train", "valid", "test"):
+        for k, cfg in enumerate(env.config_pool()[split]):
+            if pred(*fields(cfg)):
+                return split, k
+    pytest.skip("no configuration of the pool fits this check")
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_gripper_cannot_pass_through_a_wall(env, axis):
+    """Pushed straight at the interior wall from a room, the gripper stops at its face."""
+    def fits(wc, wr, gates, start, goal):
+        wall = wc if axis == 0 else wr
+        gate_lines = (gates[2], gates[3]) if axis == 0 else (gates[0], gates[1])
+        return start[axis] < wall and start[1 - axis] not in gate_lines
+    split, index = _find(env, fits)
+    trace = _push(env, split, index, [1.0, 0.0] if axis == 0 else [0.0, 1.0])
+    wall = env.layout()["wall_col" if axis == 0 else "wall_row"]
+    face = env.grid_origin[axis] + wall * env.cell_size
+    front = trace[:, axis] + env.gripper_half_extents[axis]
+    assert front.max() < face + 0.004  # a few mm of soft-contact penetration at most
+    assert front[-1] > face - 0.004  # and it did get there
+
+
+def test_gripper_passes_a_gate_and_stops_at_the_border(env):
+    def fits(wc, wr, gates, start, goal):
+        return start[0] < wc and start[1] in (gates[2], gates[3])
+    split, index = _find(env, fits)
+    trace = _push(env, split, index, [1.0, 0.0], steps=60)
+    border = env.grid_origin[0] + (W - 1) * env.cell_size
+    front = trace[:, 0] + env.gripper_half_extents[0]
+    assert front.max() < border + 0.004 and front[-1] > border - 0.004
+
+
+def test_render_shows_walls_and_goal():
+    e = pear.envs.make("maze", render_mode="rgb_array", width=96, height=96)
+    e.reset(options={"split": "train", "index": 3})
+    try:
+        img = e.render()
+    except Exception as exc:  # no OpenGL backend on this machine
+        pytest.skip(f"rendering unavailable: {exc}")
+    finally:
+        e.close()
+    assert img.shape == (96, 96, 3)
+    rgb = img.astype(float) / 255
+    red = rgb[..., 0] - np.maximum(rgb[..., 1], rgb[..., 2]) > 0.3  # the goal marker (maybe under the arm)
+    brown = (rgb[..., 0] > rgb[..., 1] + 0.08) & (rgb[..., 1] > rgb[..., 2] + 0.04) & ~red
+    assert red.sum() >= 3 and brown.sum() >= 200
+
+
+# ------------------------------------------------------------------------- expert
+def run_episode(env, expert, split, index):
+    obs, _ = env.reset(options={"split": split, "index": index})
+    expert.reset(env, obs)
+    actions = []
+    for _ in range(env.horizon):
+        a = expert.act(obs)
+        actions.append(a)
+        obs, _, _, truncated, info = env.step(a)
+    assert truncated
+    return info, np.stack(actions)
+
+
+def test_expert_succeeds_on_a_sample_of_train_configurations(env):
+    expert = make_expert("maze")
+    results = [run_episode(env, expert, "train", i)[0] for i in range(0, 100, 5)]
+    assert not any(r["unstable"] for r in results)
+    assert sum(r["is_success"] for r in results) >= 19  # >= 95% of 20
+
+
+@pytest.mark.parametrize("index", [1, 8, 33])
+def test_planned_path_is_collision_free_with_the_real_footprint(env, index):
+    obs, _ = env.reset(options={"split": "valid", "index": index})
+    for seed in (0, 1):
+        expert = RRTExpert(seed=seed)
+        expert.reset(env, obs)
+        path = expert.path
+        np.testing.assert_allclose(path[0], obs["achieved_goal"][:2])
+        np.testing.assert_allclose(path[-1], obs["desired_goal"][:2])
+        t = np.linspace(0, 1, 200)[:, None]
+        points = np.concatenate([a + t * (b - a) for a, b in zip(path[:-1], path[1:])])
+        assert env.is_free(points, margin=0.002).all()
+
+
+def test_planner_is_deterministic_per_configuration():
+    env_a, env_b = pear.envs.make("maze"), pear.envs.make("maze")
+    env_b.reset(options={"split": "train", "index": 99})  # different history (start-pose cache, sim state)
+    info_a, acts_a = run_episode(env_a, RRTExpert(seed=3), "train", 12)
+    info_b, acts_b = run_episode(env_b, RRTExpert(seed=3), "train", 12)
+    np.testing.assert_array_equal(acts_a, acts_b)
+    assert info_a["is_success"] == info_b["is_success"]
+    obs, _ = env_a.reset(options={"split": "train", "index": 12})
+    p1, p2 = RRTExpert(seed=3), RRTExpert(seed=3)
+    p1.reset(env_a, obs)
+    p2.reset(env_a, obs)
+    np.testing.assert_array_equal(p1.path, p2.path)
