@@ -4,7 +4,10 @@ bin) and hollow (a square frame lowered over a fixed peg).
 The scenes are composed at run time from the Fetch robot, table and meshes that ship inside
 gymnasium-robotics (``envs/assets/fetch/pick_and_place.xml``; nothing is copied into this repository):
 the table is shrunk to the authors' 0.245 x 0.281 half-size, low tray walls keep objects on it, and each
-task adds its own object and fixtures with ``mujoco.MjSpec``.
+task adds its own object and fixtures with ``mujoco.MjSpec``. A pushed object stops at the tray walls;
+an object flung, carried or pressed over or through them is stopped by invisible guard slabs (0.5 m
+high, 0.3 m thick, just outside the tray; geom group 3, so not drawn by default) that collide with task
+objects only, never with the robot.
 
 Control is Fetch's: every env step the mocap body that drives the gripper is put at
 ``gripper_link position + 0.05 * a[:3]`` (orientation fixed, gripper pointing down), each finger's
@@ -51,6 +54,12 @@ TABLE_HALF = (0.245, 0.281)
 #: height and half-thickness of the tray walls along the table edges
 TRAY_HEIGHT = 0.03
 TRAY_HALF_THICKNESS = 0.005
+#: height of the invisible, object-only guard walls above the tray walls
+GUARD_HEIGHT = 0.5
+GUARD_THICKNESS = 0.3
+#: collision bits: robot and scene use MuJoCo's default bit 1; guard walls use bit 2; objects both
+OBJECT_CONTYPE = 3
+GUARD_CONTYPE = 2
 #: objects are placed uniformly in TABLE_CENTER +- WORK_HALF (clear of the tray walls by a gripper width)
 WORK_HALF = (0.15, 0.18)
 #: Fetch's gripper orientation (pointing down), (w, x, y, z)
@@ -93,7 +102,8 @@ def load_fetch_spec(tray: bool = True) -> mujoco.MjSpec:
     """Fetch robot, floor and the shrunk table from gymnasium-robotics' pick-and-place scene.
 
     Its block and target site are removed (tasks add their own objects); with ``tray``, low walls
-    along the table edges keep objects from falling off.
+    along the table edges and object-only guard slabs around the tray keep objects on the table
+    (objects must use ``contype = conaffinity = OBJECT_CONTYPE`` to feel the guards).
     """
     spec = mujoco.MjSpec.from_file(str(fetch_asset_dir() / "pick_and_place.xml"))
     spec.delete(spec.body("object0"))
@@ -105,14 +115,28 @@ def load_fetch_spec(tray: bool = True) -> mujoco.MjSpec:
     if tray:
         hx, hy, t, h = TABLE_HALF[0], TABLE_HALF[1], TRAY_HALF_THICKNESS, TRAY_HEIGHT / 2
         z = TABLE_Z / 2 + h  # table body frame sits at half the table height
-        for name, pos, size in (
-            ("tray_x-", (-hx + t, 0, z), (t, hy, h)),
-            ("tray_x+", (hx - t, 0, z), (t, hy, h)),
-            ("tray_y-", (0, -hy + t, z), (hx - 2 * t, t, h)),
-            ("tray_y+", (0, hy - t, z), (hx - 2 * t, t, h)),
+        for side, pos, size in (
+            ("x-", (-hx + t, 0), (t, hy)),
+            ("x+", (hx - t, 0), (t, hy)),
+            ("y-", (0, -hy + t), (hx - 2 * t, t)),
+            ("y+", (0, hy - t), (hx - 2 * t, t)),
         ):
-            table.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, size=size,
+            table.add_geom(name=f"tray_{side}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[*pos, z], size=[*size, h],
                            rgba=[0.75, 0.75, 0.78, 1])
+        # Guards: thick slabs whose inner faces are the tray walls' inner faces. Thick, because the arm
+        # can press an object into a wall with more force than a soft contact resists, and a thin wall
+        # would let a deep object pass through.
+        g, w = GUARD_HEIGHT / 2, GUARD_THICKNESS / 2
+        zg = TABLE_Z / 2 + g
+        ix, iy = hx - 2 * t, hy - 2 * t  # inner faces
+        for side, pos, size in (
+            ("x-", (-ix - w, 0), (w, hy + 2 * w)),
+            ("x+", (ix + w, 0), (w, hy + 2 * w)),
+            ("y-", (0, -iy - w), (ix, w)),
+            ("y+", (0, iy + w), (ix, w)),
+        ):
+            table.add_geom(name=f"guard_{side}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[*pos, zg], size=[*size, g],
+                           contype=GUARD_CONTYPE, conaffinity=GUARD_CONTYPE, group=3, rgba=[0.6, 0.8, 1.0, 0.15])
     return spec
 
 
@@ -260,7 +284,7 @@ def _add_block(spec: mujoco.MjSpec) -> None:
     body = spec.worldbody.add_body(name="object0", pos=[TABLE_CENTER[0], TABLE_CENTER[1], TABLE_Z + BLOCK_HALF])
     body.add_joint(name="object0:joint", type=mujoco.mjtJoint.mjJNT_FREE, damping=0.01)
     body.add_geom(name="object0", type=mujoco.mjtGeom.mjGEOM_BOX, size=[BLOCK_HALF] * 3, condim=3, mass=2.0,
-                  material="block_mat")
+                  material="block_mat", contype=OBJECT_CONTYPE, conaffinity=OBJECT_CONTYPE)
     body.add_site(name="object0", size=[0.005] * 3, rgba=[1, 0, 0, 0])
 
 
@@ -354,7 +378,7 @@ class HollowEnv(FetchTaskEnv):
             ("plate_x+", (c, 0, 0), (bar, PLATE_HOLE_HALF, t)),
         ):
             body.add_geom(name=name, type=box, pos=pos, size=size, condim=3, density=3000.0,
-                          rgba=[0.85, 0.45, 0.15, 1])
+                          contype=OBJECT_CONTYPE, conaffinity=OBJECT_CONTYPE, rgba=[0.85, 0.45, 0.15, 1])
         body.add_site(name="object0", pos=[0, 0, t], size=[0.005] * 3, rgba=[1, 0, 0, 0])
         peg = spec.worldbody.add_body(name="peg", pos=[PEG_XY[0], PEG_XY[1], TABLE_Z + PEG_HALF[2]])
         peg.add_geom(name="peg", type=box, size=list(PEG_HALF), rgba=[0.3, 0.3, 0.35, 1])
