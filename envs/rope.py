@@ -1,0 +1,301 @@
+"""Rope manipulation by pokes: a 15-link chain on a table, pushed by a kinematic pusher.
+
+The rope is an explicit body chain (MuJoCo's old ``composite type="rope"`` is gone): the root link
+slides in x, y and z and turns about z; every further link hangs on a limited hinge about z. The rope
+therefore always lies flat, rests on the table under gravity (real per-link Coulomb friction with the
+table) and consecutive links keep their 0.03 spacing exactly (a kinematic tree cannot stretch).
+Links never touch each other: with bends limited to ±0.18 rad the chain cannot curl onto itself.
+
+One env step is one whole poke ``(x, y, θ)``: a mocap pusher (vertical capsule) is lowered at (x, y),
+dragged 0.08 along θ, lifted, and the rope settles. The pusher collides with the rope only while
+dragging, and only sideways (its axis spans the rope's height), so no poke can press the rope into the
+table; lowering onto the rope pushes the touched link aside when the drag starts.
+
+Configurations: a random smooth start rope near the table centre, and a goal made by 10-20 random
+pokes that hit the start rope in simulation, so every goal is reachable with the env's own pokes. A
+configuration vector holds the start rope and the seed of those pokes; the goal is simulated on first
+use and cached per process, so drawing the 300-configuration pool costs no simulation.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from pear.envs.base import PearGoalEnv
+
+N_LINKS = 15
+SPACING = 0.03
+RADIUS = 0.01
+BEND_LIMIT = 0.18  # rad, per hinge
+POKE_LENGTH = 0.08
+WORKSPACE = 0.35  # pokes start in [-WORKSPACE, WORKSPACE]^2
+TABLE_HALF = 0.6
+PUSHER_RADIUS = 0.01
+PUSHER_HALF = 0.03  # half-length of the pusher's vertical segment
+TIMESTEP = 0.002
+# physics steps of the poke phases (lower, drag, lift, settle)
+LOWER_STEPS, DRAG_STEPS, LIFT_STEPS, SETTLE_STEPS = 10, 100, 10, 80
+PUSHER_UP = 0.15  # pusher centre height when lifted
+PUSHER_DOWN = PUSHER_RADIUS + PUSHER_HALF + 0.003  # bottom 3 mm above the table, axis spans the rope
+# goal generation: rope-hitting random pokes applied to the start rope, at least GOAL_POKES[0..1] of
+# them and more (up to MAX_GOAL_POKES) until the goal is MIN_GOAL_DISTANCE (30-d L2) from the start
+GOAL_POKES = (10, 20)
+MAX_GOAL_POKES = 40
+MIN_GOAL_DISTANCE = 0.35
+# a configuration: start rope (root x, y, yaw, 14 bends), then the seed of its goal pokes
+START_SIZE = 3 + (N_LINKS - 1)
+_GOALS: dict[bytes, np.ndarray] = {}
+
+
+def _rope_xml() -> str:
+    links = []
+    for i in range(N_LINKS):
+        if i == 0:
+            joints = (
+                '<joint name="root_x" type="slide" axis="1 0 0" damping="0.002"/>'
+                '<joint name="root_y" type="slide" axis="0 1 0" damping="0.002"/>'
+                '<joint name="root_z" type="slide" axis="0 0 1"/>'
+                '<joint name="root_yaw" type="hinge" axis="0 0 1" damping="0.0005"/>'
+            )
+            pos = f"0 0 {RADIUS}"
+        else:
+            joints = (
+                f'<joint name="bend{i}" type="hinge" axis="0 0 1" limited="true" '
+                f'range="{-BEND_LIMIT} {BEND_LIMIT}" damping="0.0005" '
+                f'solreflimit="0.004 1" solimplimit="0.98 0.999 0.001"/>'
+            )
+            pos = f"{SPACING} 0 0"
+        half = SPACING / 2 - RADIUS
+        shade = 0.35 + 0.5 * i / (N_LINKS - 1)
+        links.append(
+            f'<body name="link{i}" pos="{pos}">{joints}'
+            f'<geom name="link{i}" type="capsule" size="{RADIUS} {half}" zaxis="1 0 0" mass="0.01" '
+            f'contype="2" conaffinity="5" friction="0.8 0.005 0.0001" rgba="{shade:.2f} 0.25 0.1 1"/>'
+        )
+    chain = "".join(links) + "</body>" * N_LINKS
+    return f"""
+<mujoco model="rope">
+  <compiler angle="radian"/>
+  <option timestep="{TIMESTEP}" integrator="implicitfast"/>
+  <visual><global offwidth="960" offheight="960"/><quality shadowsize="2048"/></visual>
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.75 0.72 0.65" rgb2="0.7 0.67 0.6"
+             width="300" height="300"/>
+    <material name="table" texture="grid" texrepeat="6 6"/>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.4 0.5 0.6" rgb2="0.1 0.1 0.15"
+             width="64" height="64"/>
+  </asset>
+  <worldbody>
+    <light pos="0 0 1.5" dir="0 0 -1" diffuse="0.8 0.8 0.8"/>
+    <geom name="table" type="plane" size="{TABLE_HALF} {TABLE_HALF} 0.01" material="table"
+          contype="1" conaffinity="2"/>
+    <geom name="table_body" type="box" pos="0 0 -0.03" size="{TABLE_HALF} {TABLE_HALF} 0.0295"
+          rgba="0.45 0.33 0.22 1" contype="0" conaffinity="0"/>
+    <body name="pusher" mocap="true" pos="0 0 {PUSHER_UP}">
+      <geom name="pusher" type="capsule" size="{PUSHER_RADIUS} {PUSHER_HALF}" contype="0" conaffinity="0"
+            priority="1" friction="0.2 0.005 0.0001" rgba="0.2 0.4 0.9 1"/>
+    </body>
+    {chain}
+  </worldbody>
+</mujoco>
+"""
+
+
+def chain_xy(root_xy: np.ndarray, root_yaw: float, bends: np.ndarray) -> np.ndarray:
+    """Planar forward kinematics: link positions (N_LINKS, 2) of a rope given root pose and bends."""
+    headings = root_yaw + np.concatenate([[0.0], np.cumsum(bends)])
+    steps = SPACING * np.stack([np.cos(headings[:-1]), np.sin(headings[:-1])], axis=1)
+    return np.asarray(root_xy) + np.concatenate([np.zeros((1, 2)), np.cumsum(steps, axis=0)])
+
+
+class RopeEnv(PearGoalEnv):
+    """Goal-conditioned rope poking: bring the 15 link positions within 0.15 (30-d L2) of the goal rope."""
+
+    name: ClassVar[str] = "rope"
+    delta: ClassVar[float] = 0.15
+    c: ClassVar[int] = 5
+    horizon: ClassVar[int] = 25
+    n_substeps: ClassVar[int] = LOWER_STEPS + DRAG_STEPS + LIFT_STEPS + SETTLE_STEPS
+    task: ClassVar[str] = "Poke the rope on the table into the goal shape."
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(self, render_mode: str | None = None, width: int = 480, height: int = 480) -> None:
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+        self._poke: tuple[np.ndarray, float] = (np.zeros(2), 0.0)
+        super().__init__(render_mode=render_mode, width=width, height=height)
+
+    # ------------------------------------------------------------------ model
+    def _build_model(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        model = mujoco.MjModel.from_xml_string(_rope_xml())
+        data = mujoco.MjData(model)
+        self._link_ids = np.array([model.body(f"link{i}").id for i in range(N_LINKS)])
+        self._pusher_geom = model.geom("pusher").id
+        self._pusher_body = model.body("pusher").id
+        self._pusher_mocap = model.body("pusher").mocapid[0]
+        self._root_qadr = model.joint("root_x").qposadr[0]
+        self._rest_z = self._settled_height(model, data)
+        return model, data
+
+    @staticmethod
+    def _settled_height(model: mujoco.MjModel, data: mujoco.MjData) -> float:
+        """Root height of a rope resting on the table (contacts are soft: slightly below RADIUS)."""
+        mujoco.mj_resetData(model, data)
+        mujoco.mj_step(model, data, nstep=300)
+        z = float(data.qpos[model.joint("root_z").qposadr[0]])
+        mujoco.mj_resetData(model, data)
+        return z
+
+    # ------------------------------------------------------------ configurations
+    def _sample_config(self, rng: np.random.Generator) -> np.ndarray:
+        return np.concatenate([self._random_start(rng), [rng.integers(2**31)]])
+
+    def _goal_for(self, config: np.ndarray) -> np.ndarray:
+        """The goal rope (30-d) of a configuration: its seeded random pokes run on its start rope.
+
+        Simulated on first use and cached per process, so drawing the pool costs no simulation.
+        """
+        key = np.asarray(config, dtype=np.float64).tobytes()
+        if key not in _GOALS:
+            _GOALS[key] = self._make_goal(config[:START_SIZE], int(config[START_SIZE]))
+        return _GOALS[key].copy()
+
+    def _make_goal(self, start: np.ndarray, seed: int) -> np.ndarray:
+        """Random rope-hitting pokes from the start, continued until the goal is far enough away.
+
+        Random pokes keep the rope near the middle, so its distance from the start wanders rather
+        than grows; if MAX_GOAL_POKES pass without reaching MIN_GOAL_DISTANCE, the farthest rope
+        seen on the way (also reached by pokes) is the goal.
+        """
+        rng = np.random.default_rng(seed)
+        self._set_rope(start)
+        begin = self.links_xy()
+        n_pokes = int(rng.integers(GOAL_POKES[0], GOAL_POKES[1] + 1))
+        best, best_dist = begin, 0.0
+        for n in range(MAX_GOAL_POKES):
+            self._run_poke(*self._random_hitting_poke(rng))
+            xy = self.links_xy()
+            dist = float(np.linalg.norm(xy - begin))
+            if n + 1 >= n_pokes and dist >= MIN_GOAL_DISTANCE:
+                return xy.ravel()
+            if dist > best_dist:
+                best, best_dist = xy, dist
+        return best.ravel()
+
+    @staticmethod
+    def _random_start(rng: np.random.Generator) -> np.ndarray:
+        """A smooth random rope (random-walk bends within 0.8 of the limit), centred near the middle."""
+        bends = np.clip(np.cumsum(rng.normal(0.0, 0.05, N_LINKS - 1)) + rng.uniform(-0.1, 0.1), -0.14, 0.14)
+        yaw = rng.uniform(-np.pi, np.pi)
+        xy = chain_xy(np.zeros(2), yaw, bends)
+        root = rng.uniform(-0.08, 0.08, 2) - xy.mean(axis=0)
+        return np.concatenate([root, [yaw], bends])
+
+    def _random_hitting_poke(self, rng: np.random.Generator) -> tuple[np.ndarray, float]:
+        """A poke that starts just behind a random link and drags through it."""
+        link = self.links_xy()[rng.integers(N_LINKS)]
+        theta = rng.uniform(-np.pi, np.pi)
+        direction = np.array([np.cos(theta), np.sin(theta)])
+        back = rng.uniform(PUSHER_RADIUS + RADIUS + 0.005, 0.05)
+        side = rng.uniform(-0.005, 0.005) * np.array([-direction[1], direction[0]])
+        start = np.clip(link - back * direction + side, -WORKSPACE, WORKSPACE)
+        return start, theta
+
+    def _set_rope(self, start: np.ndarray) -> None:
+        mujoco.mj_resetData(self.model, self.data)
+        a = self._root_qadr
+        self.data.qpos[a:a + 2] = start[:2]
+        self.data.qpos[a + 2] = self._rest_z
+        self.data.qpos[a + 3] = start[2]
+        self.data.qpos[a + 4:a + 4 + N_LINKS - 1] = start[3:3 + N_LINKS - 1]
+        self.data.mocap_pos[self._pusher_mocap] = [0.0, 0.0, PUSHER_UP]
+        mujoco.mj_forward(self.model, self.data)
+
+    def _apply_config(self, config: np.ndarray) -> np.ndarray:
+        goal = self._goal_for(config)
+        self._set_rope(config[:START_SIZE])
+        return goal
+
+    # ---------------------------------------------------------------- acting
+    def action_to_poke(self, action: np.ndarray) -> tuple[np.ndarray, float]:
+        """Normalised action in [-1, 1]^3 -> (start xy in the workspace, angle in [-π, π])."""
+        action = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        return action[:2] * WORKSPACE, float(action[2] * np.pi)
+
+    def poke_to_action(self, start_xy: np.ndarray, theta: float) -> np.ndarray:
+        """Inverse of action_to_poke (start clipped to the workspace, angle wrapped)."""
+        xy = np.clip(np.asarray(start_xy, dtype=np.float64) / WORKSPACE, -1.0, 1.0)
+        return np.concatenate([xy, [np.angle(np.exp(1j * theta)) / np.pi]]).astype(np.float32)
+
+    def _set_action(self, action: np.ndarray) -> None:
+        self._poke = self.action_to_poke(action)
+
+    def _simulate(self) -> None:
+        self._run_poke(*self._poke)
+
+    def _run_poke(self, start: np.ndarray, theta: float) -> None:
+        """Lower the pusher at start, drag it POKE_LENGTH along theta (colliding), lift it, settle."""
+        end = start + POKE_LENGTH * np.array([np.cos(theta), np.sin(theta)])
+        m, d, mocap = self.model, self.data, self._pusher_mocap
+        for k in range(LOWER_STEPS):
+            z = PUSHER_UP + (PUSHER_DOWN - PUSHER_UP) * (k + 1) / LOWER_STEPS
+            d.mocap_pos[mocap] = [start[0], start[1], z]
+            mujoco.mj_step(m, d)
+        self._pusher_contact(True)
+        for k in range(DRAG_STEPS):
+            xy = start + (end - start) * (k + 1) / DRAG_STEPS
+            d.mocap_pos[mocap] = [xy[0], xy[1], PUSHER_DOWN]
+            mujoco.mj_step(m, d)
+        self._pusher_contact(False)
+        for k in range(LIFT_STEPS):
+            z = PUSHER_DOWN + (PUSHER_UP - PUSHER_DOWN) * (k + 1) / LIFT_STEPS
+            d.mocap_pos[mocap] = [end[0], end[1], z]
+            mujoco.mj_step(m, d)
+        mujoco.mj_step(m, d, nstep=SETTLE_STEPS)
+
+    def _pusher_contact(self, on: bool) -> None:
+        """Switch pusher-rope collisions (the body-level bits filter the broad phase too)."""
+        ct, ca = (4, 2) if on else (0, 0)
+        m, g, b = self.model, self._pusher_geom, self._pusher_body
+        m.geom_contype[g], m.geom_conaffinity[g], m.body_contype[b], m.body_conaffinity[b] = ct, ca, ct, ca
+
+    # ------------------------------------------------------------ observations
+    def links_xy(self) -> np.ndarray:
+        """Link positions (N_LINKS, 2) in the table frame."""
+        return self.data.xpos[self._link_ids, :2].copy()
+
+    def links_z(self) -> np.ndarray:
+        """Link heights (N_LINKS,): all about RADIUS while the rope lies on the table."""
+        return self.data.xpos[self._link_ids, 2].copy()
+
+    def bend_angles(self) -> np.ndarray:
+        """The 14 hinge angles between consecutive links."""
+        a = self._root_qadr + 4
+        return self.data.qpos[a:a + N_LINKS - 1].copy()
+
+    def _observation(self) -> np.ndarray:
+        return self.links_xy().ravel()
+
+    def _achieved_goal(self) -> np.ndarray:
+        return self.links_xy().ravel()
+
+    @staticmethod
+    def geometry() -> dict[str, float]:
+        """Rope and poke dimensions (for experts and tests)."""
+        return {
+            "n_links": N_LINKS, "spacing": SPACING, "radius": RADIUS, "bend_limit": BEND_LIMIT,
+            "poke_length": POKE_LENGTH, "workspace": WORKSPACE, "table_half": TABLE_HALF,
+            "pusher_radius": PUSHER_RADIUS,
+        }
+
+    # ---------------------------------------------------------------- render
+    def _camera(self) -> dict[str, Any]:
+        return {"lookat": np.array([0.0, 0.0, 0.0]), "distance": 1.1, "azimuth": 90.0, "elevation": -75.0}
+
+    def _goal_markers(self) -> list[np.ndarray]:
+        goal = self._goal.reshape(N_LINKS, 2)
+        return [np.array([x, y, RADIUS]) for x, y in goal]
+

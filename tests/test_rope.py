@@ -1,0 +1,99 @@
+"""Rope: stability under arbitrary pokes, goal reachability and difficulty, the poker's success."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from pear.envs import rope
+from pear.envs.base import _draw_pool
+from pear.envs.rope import RopeEnv
+from pear.experts.rope import RopePoker
+
+SAMPLE = range(12)  # train configurations used by the goal and expert tests (goals cached per process)
+
+
+@pytest.fixture(scope="module")
+def env() -> RopeEnv:
+    return RopeEnv()
+
+
+def _adversarial_action(env: RopeEnv, rng: np.random.Generator, k: int) -> np.ndarray:
+    """Uniform pokes, pokes landing on a link, pokes along the rope axis, pokes at the workspace corners."""
+    links = env.links_xy()
+    mode = k % 4
+    if mode == 0:
+        return rng.uniform(-1.0, 1.0, 3)
+    if mode == 1:
+        p = links[rng.integers(len(links))] + rng.normal(0.0, 0.005, 2)
+        return env.poke_to_action(p, rng.uniform(-np.pi, np.pi))
+    if mode == 2:
+        end, nb = (links[0], links[1]) if rng.random() < 0.5 else (links[-1], links[-2])
+        out = (end - nb) / np.linalg.norm(end - nb)
+        return env.poke_to_action(end + 0.025 * out, float(np.arctan2(-out[1], -out[0])))
+    return rng.choice([-1.0, 1.0], 3) * rng.uniform(0.9, 1.0, 3)
+
+
+def test_pool_is_cheap_and_configs_hold_start_and_seed(env: RopeEnv) -> None:
+    t = time.perf_counter()
+    pool = _draw_pool(env)
+    assert time.perf_counter() - t < 2.0
+    assert pool["train"].shape == (100, rope.START_SIZE + 1)
+    bends = pool["train"][:, 3:rope.START_SIZE]
+    assert np.abs(bends).max() <= rope.BEND_LIMIT
+
+
+def test_stability_under_many_pokes(env: RopeEnv) -> None:
+    rng = np.random.default_rng(0)
+    geo = env.geometry()
+    for k in range(500):
+        if k % 100 == 0:
+            env.reset(options={"split": "train", "index": k // 100})
+        obs, _, terminated, _, info = env.step(_adversarial_action(env, rng, k))
+        assert not info["unstable"] and not terminated, k
+        assert np.all(np.isfinite(obs["observation"])) and np.all(np.isfinite(env.data.qvel))
+        xy = env.links_xy()
+        # link order and spacing, bends within the limit, the rope flat on the table and at rest
+        np.testing.assert_allclose(np.linalg.norm(np.diff(xy, axis=0), axis=1), geo["spacing"], atol=1e-9)
+        assert np.abs(env.bend_angles()).max() <= geo["bend_limit"] + 0.005, k
+        assert np.abs(env.links_z() - geo["radius"]).max() < 0.002, k
+        assert np.abs(xy).max() < geo["table_half"] - 0.05, k
+        assert np.abs(env.data.qvel).max() < 0.1, k
+
+
+def test_goals_are_reachable_ropes_and_not_trivial(env: RopeEnv) -> None:
+    geo = env.geometry()
+    for i in SAMPLE:
+        obs, info = env.reset(options={"split": "train", "index": i})
+        goal = obs["desired_goal"].reshape(-1, 2)
+        np.testing.assert_allclose(np.linalg.norm(np.diff(goal, axis=0), axis=1), geo["spacing"], atol=1e-9)
+        d0 = float(env.goal_distance(obs["achieved_goal"], obs["desired_goal"]))
+        assert d0 > 2 * env.delta and not info["is_success"], (i, d0)
+        assert d0 < 1.5, (i, d0)
+    # the cached goal is what re-running the configuration's seeded pokes produces
+    config = env.config_pool()["train"][SAMPLE[0]]
+    fresh = env._make_goal(config[:rope.START_SIZE], int(config[rope.START_SIZE]))
+    np.testing.assert_array_equal(fresh, env._goal_for(config))
+
+
+def test_action_poke_round_trip(env: RopeEnv) -> None:
+    start, theta = np.array([0.1, -0.2]), 2.5
+    back_start, back_theta = env.action_to_poke(env.poke_to_action(start, theta))
+    np.testing.assert_allclose(back_start, start, atol=1e-6)
+    assert abs(back_theta - theta) < 1e-5
+
+
+def test_poker_succeeds_on_a_sample(env: RopeEnv) -> None:
+    expert, wins = RopePoker(), 0
+    for i in SAMPLE:
+        obs, _ = env.reset(options={"split": "train", "index": i})
+        expert.reset(env, obs)
+        for _ in range(env.horizon):
+            obs, _, _, _, info = env.step(expert.act(obs))
+            assert not info["unstable"]
+            if info["is_success"]:
+                wins += 1
+                break
+    assert wins >= 0.6 * len(SAMPLE)
