@@ -20,8 +20,8 @@ from pear.buffers import HERBuffer, TransitionSet, mix
 from pear.normalizer import Normalizer
 from pear.presets import TrainConfig
 from pear.regularizers import MarginTerm, make_terms
-from pear.relabel import (DemoArrays, Score, SubgoalData, adaptive_subgoals, build_subgoal_data,
-                          fixed_window_subgoals)
+from pear.relabel import (DemoArrays, ManyScore, SubgoalData, adaptive_subgoals, adaptive_subgoals_many,
+                          build_subgoal_data, fixed_window_subgoals)
 from pear.sac import SAC, SACConfig
 
 
@@ -252,7 +252,6 @@ class HierarchicalAgent(_AgentBase):
         self.subgoal = np.zeros(g)
         self.subgoal_unit = np.zeros(g, np.float32)
         self.t = 0
-        self.segment_distances: list[float] = []
         self.history: list[tuple[np.ndarray, np.ndarray]] = []  # (subgoal, reached) of this episode
         for d in self.demos:  # expert inputs count for the normalisers from the start
             self.high.observe_inputs(d.obs, d.goal)
@@ -326,40 +325,59 @@ class HierarchicalAgent(_AgentBase):
                 a_down, a_up = torch.from_numpy(u_pi), torch.from_numpy(self.to_unit(sub_e))
         batch.update(margin_x_down=x_down, margin_a_down=a_down, margin_x_up=x_up, margin_a_up=a_up)
 
-    def subgoal_scorer(self, demo: DemoArrays, batched: bool = True) -> Score:
-        """score(init, candidates) = min twin Q_L(s_init, ag(s_i), a_i), one critic call per (demo, init).
+    def subgoal_scorer(self) -> ManyScore:
+        """score_many([(demo, init, candidates), ...]): min twin Q_L(s_init, ag(s_i), a_i) of every request
+        in one actor call and one critic call (see :func:`pear.relabel.adaptive_subgoals_many`).
 
-        ``relabel_action="prev"``: a_i = pi_L(s_{i-1}, s_i) (paper), computed once per demo;
-        ``"init"``: a_i = pi_L(s_init, s_i) (authors' code). ``batched=False`` scores one candidate per
-        call, the reference the relabel benchmark compares against.
+        ``relabel_action="prev"``: a_i = pi_L(s_{i-1}, s_i) (paper), computed for all demos at once up
+        front; ``"init"``: a_i = pi_L(s_init, s_i) (authors' code), computed with the scores.
         """
-        low = self.low
+        low, demos = self.low, self.demos
         prev = self.cfg.relabel_action == "prev"
+        starts = np.cumsum([0] + [len(d) - 1 for d in demos])
         with torch.no_grad():
-            a_prev = low.mean_action(low.inputs(demo.obs[:-1], demo.ag[1:])) if prev else None
+            a_prev = (low.mean_action(low.inputs(np.concatenate([d.obs[:-1] for d in demos]),
+                                                 np.concatenate([d.ag[1:] for d in demos]))) if prev else None)
 
-        def score(init: int, cand: np.ndarray) -> np.ndarray:
+        def score_many(requests: list[tuple[int, int, np.ndarray]]) -> list[np.ndarray]:
+            obs = np.concatenate([np.repeat(demos[d].obs[init][None], len(c), 0) for d, init, c in requests])
+            goal = np.concatenate([demos[d].ag[c] for d, _, c in requests])
             with torch.no_grad():
-                x = low.inputs(np.repeat(demo.obs[init][None], len(cand), 0), demo.ag[cand])
-                a = a_prev[cand - 1] if prev else low.mean_action(x)
-                return low.sac.q_values(x, a).numpy()
+                x = low.inputs(obs, goal)
+                if prev:
+                    a = a_prev[torch.from_numpy(np.concatenate([starts[d] + c - 1 for d, _, c in requests]))]
+                else:
+                    a = low.mean_action(x)
+                q = low.sac.q_values(x, a).numpy()
+            return np.split(q, np.cumsum([len(c) for _, _, c in requests])[:-1])
 
-        if batched:
-            return score
-        return lambda init, cand: np.concatenate([score(init, cand[i:i + 1]) for i in range(len(cand))])
+        return score_many
 
-    def subgoal_lists(self, recorder: Callable | None = None, batched: bool = True) -> list[list[int]]:
+    def window_cap(self) -> int | None:
+        w = self.cfg.relabel_window
+        return None if w < 0 else (w or self.spec.c)
+
+    def subgoal_lists(self, mode: str = "lockstep", recorder: Callable | None = None) -> list[list[int]]:
+        """Subgoal indices per demo. ``mode``: "lockstep" (one critic call per round over all demos, the
+        default), "per_demo" (one call per (demo, start index)) or "per_candidate" (one call per
+        candidate: the naive loop the relabel benchmark compares against); all give the same subgoals."""
         cfg = self.cfg
         if cfg.relabel == "fixed":
             return [fixed_window_subgoals(len(d), cfg.window or self.spec.c) for d in self.demos]
-        out = []
-        for i, d in enumerate(self.demos):
-            score = self.subgoal_scorer(d, batched)
-            if recorder is not None:
-                score = recorder(i, score)
-            out.append(adaptive_subgoals(score, len(d), cfg.q_thresh, normalize=cfg.relabel_normalize,
-                                         choose=cfg.relabel_choose, max_window=cfg.relabel_window or None))
-        return out
+        score_many = self.subgoal_scorer()
+        if recorder is not None:
+            score_many = recorder(score_many)
+        kw = dict(normalize=cfg.relabel_normalize, choose=cfg.relabel_choose, max_window=self.window_cap())
+        if mode == "lockstep":
+            return adaptive_subgoals_many(score_many, [len(d) for d in self.demos], cfg.q_thresh, **kw)
+        if mode == "per_demo":
+            one = lambda d: (lambda init, c: score_many([(d, init, c)])[0])
+        elif mode == "per_candidate":
+            one = lambda d: (lambda init, c: np.concatenate([score_many([(d, init, c[i:i + 1])])[0]
+                                                             for i in range(len(c))]))
+        else:
+            raise ValueError(f"unknown relabel mode {mode!r}")
+        return [adaptive_subgoals(one(i), len(d), cfg.q_thresh, **kw) for i, d in enumerate(self.demos)]
 
     def repopulate(self) -> None:
         """Clear and rebuild D_g (Algorithm 2) and the expert rows of both levels from it."""
@@ -380,10 +398,12 @@ class HierarchicalAgent(_AgentBase):
     def state_dict(self) -> dict[str, Any]:
         out = super().state_dict()
         out["subgoals"] = None if self.dg is None else [s.tolist() for s in self.dg.subgoals]
+        out["goal_bounds"] = (self.spec.goal_low.tolist(), self.spec.goal_high.tolist())
         return out
 
     def load_state_dict(self, state: dict[str, Any], with_buffers: bool = True) -> None:
         super().load_state_dict(state, with_buffers)
+        self.spec.goal_low, self.spec.goal_high = (np.asarray(b, np.float64) for b in state["goal_bounds"])
         if state.get("subgoals") is not None and self.demos:
             self.set_subgoal_data(build_subgoal_data(self.demos, state["subgoals"], self.spec.reward_fn))
 

@@ -65,12 +65,12 @@ class TrainConfig:
     relabel_normalize: bool = _f(True, "normalise scores to [0, 100] per call (paper)")
     relabel_choose: str = _f("last_reachable", "last_reachable (paper) or first_failing (authors' code)")
     relabel_action: str = _f("prev", "action in the score: prev = pi_L(s_{i-1}, s_i) (paper), init = pi_L(s_init, s_i) (code)")
-    relabel_window: int = _f(0, "cap on candidates per segment (authors' code: c); 0 = no cap")
+    relabel_window: int = _f(0, "cap on candidates per segment; 0 = c (authors' code), -1 = no cap (paper)")
     repopulate_every: int = _f(2500, "re-populate D_g every p env steps with the current critic; 0 = build once")
     # --- margin objective
     margin: bool = _f(True, "margin objective on/off")
     margin_level: str = _f("low", "critic that gets the margin term: low (paper) or high (authors' code)")
-    margin_weight: float = _f(0.1, "margin term weight")
+    margin_weight: float = _f(0.05, "margin term weight")
     # --- evaluation / logging
     eval_every: int = _f(10_000, "env steps between evaluations (the metrics grid)")
     eval_episodes: int = _f(50, "test-split episodes per evaluation")
@@ -124,9 +124,10 @@ PAPER_ENV: dict[str, dict[str, Any]] = {
 PRESETS: dict[str, dict[str, Any]] = {
     # the paper's networks and the authors' optimisation settings (SPEC §4), for machines with time or a GPU
     "paper": {"hidden": (512, 512, 512), "batch_size": 1024, "expert_fraction": 0.125, "gamma": 0.99, "tau": 0.2,
-              "alpha": 0.05, "lr": 1e-3, "buffer_size": 1_000_000, "updates_per_episode": 10},
+              "alpha": 0.05, "lr": 1e-3, "buffer_size": 1_000_000, "updates_per_episode": 10, "rl_scale": 0.001,
+              "action_l2": 0.001, "relabel_window": -1},
     # small networks that learn within minutes on 2 CPU cores
-    "cpu": {"hidden": (256, 256), "batch_size": 256, "gamma": 0.98, "tau": 0.05},
+    "cpu": {"hidden": (256, 256), "batch_size": 256, "gamma": 0.98, "tau": 0.05, "rl_scale": 0.001},
 }
 
 #: per-environment overrides of the cpu preset (on top of the paper's per-env values)

@@ -22,37 +22,36 @@ Switches of SPEC §4 and where they live:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Callable, Generator, Sequence
 
 import numpy as np
 
 from pear.errors import UsageError
 
 Score = Callable[[int, np.ndarray], np.ndarray]
+ManyScore = Callable[[list[tuple[int, int, np.ndarray]]], list[np.ndarray]]
 CHOICES = ("last_reachable", "first_failing")
 
 
-def adaptive_subgoals(score: Score, length: int, q_thresh: float, *, normalize: bool = True,
-                      choose: str = "last_reachable", max_window: int | None = None) -> list[int]:
-    """Subgoal indices (increasing, ending with ``length - 1``) for a demo of ``length`` states.
-
-    From ``init = 0``: candidates ``init+1 .. length-1`` (at most ``max_window``) are scored in one call;
-    the first whose (optionally normalised) score is below ``q_thresh`` ends the segment; the subgoal
-    is the candidate before it (``"last_reachable"``) or that candidate (``"first_failing"``); if the
-    first candidate already fails the subgoal is ``init+1``; if none fails, the last candidate.
-    """
+def _check(length: int, choose: str, max_window: int | None) -> None:
     if choose not in CHOICES:
         raise UsageError(f"choose must be one of {CHOICES}, got {choose!r}")
     if max_window is not None and max_window < 1:
         raise UsageError(f"max_window must be >= 1 or None, got {max_window}")
     if length < 2:
         raise UsageError(f"a demo needs at least 2 states to relabel, got {length}")
+
+
+def _selection(length: int, q_thresh: float, normalize: bool, choose: str,
+               max_window: int | None) -> Generator[np.ndarray, np.ndarray, list[int]]:
+    """The rule of Algorithm 1 as a coroutine: yields the candidates of each segment, receives their
+    scores, returns the subgoal indices. One implementation serves the per-demo and the lockstep drivers."""
     subgoals: list[int] = []
     init = 0
     while init < length - 1:
         stop = length if max_window is None else min(length, init + 1 + max_window)
         candidates = np.arange(init + 1, stop)
-        values = np.asarray(score(init, candidates), dtype=np.float64).reshape(-1)
+        values = np.asarray((yield candidates), dtype=np.float64).reshape(-1)
         if values.shape[0] != candidates.shape[0]:
             raise UsageError(f"score returned {values.shape[0]} values for {candidates.shape[0]} candidates")
         if normalize:
@@ -69,6 +68,48 @@ def adaptive_subgoals(score: Score, length: int, q_thresh: float, *, normalize: 
         subgoals.append(sub)
         init = sub
     return subgoals
+
+
+def adaptive_subgoals(score: Score, length: int, q_thresh: float, *, normalize: bool = True,
+                      choose: str = "last_reachable", max_window: int | None = None) -> list[int]:
+    """Subgoal indices (increasing, ending with ``length - 1``) for a demo of ``length`` states.
+
+    From ``init = 0``: candidates ``init+1 .. length-1`` (at most ``max_window``) are scored in one call;
+    the first whose (optionally normalised) score is below ``q_thresh`` ends the segment; the subgoal
+    is the candidate before it (``"last_reachable"``) or that candidate (``"first_failing"``); if the
+    first candidate already fails the subgoal is ``init+1``; if none fails, the last candidate.
+    """
+    _check(length, choose, max_window)
+    sel = _selection(length, q_thresh, normalize, choose, max_window)
+    candidates = next(sel)
+    try:
+        while True:
+            candidates = sel.send(score(int(candidates[0]) - 1, candidates))
+    except StopIteration as done:
+        return done.value
+
+
+def adaptive_subgoals_many(score_many: ManyScore, lengths: Sequence[int], q_thresh: float, *, normalize: bool = True,
+                           choose: str = "last_reachable", max_window: int | None = None) -> list[list[int]]:
+    """:func:`adaptive_subgoals` for many demos in lockstep: each round asks ``score_many`` for the open
+    segment of every unfinished demo at once, as ``[(demo, init, candidates), ...]`` -> list of scores, so
+    a whole re-population costs one batched critic call per round instead of one per (demo, segment)."""
+    for n in lengths:
+        _check(n, choose, max_window)
+    sels = {d: _selection(n, q_thresh, normalize, choose, max_window) for d, n in enumerate(lengths)}
+    pending = {d: next(sel) for d, sel in sels.items()}
+    out: dict[int, list[int]] = {}
+    while pending:
+        requests = [(d, int(c[0]) - 1, c) for d, c in pending.items()]
+        values = score_many(requests)
+        nxt = {}
+        for (d, _, _), v in zip(requests, values):
+            try:
+                nxt[d] = sels[d].send(v)
+            except StopIteration as done:
+                out[d] = done.value
+        pending = nxt
+    return [out[d] for d in range(len(lengths))]
 
 
 def fixed_window_subgoals(length: int, k: int) -> list[int]:
@@ -138,3 +179,52 @@ def build_subgoal_data(demos: Sequence[DemoArrays], subgoals: Sequence[Sequence[
         kept.append(subs)
     cat = lambda parts: {k: np.concatenate(v).astype(np.float32 if k != "seg" else np.int64) for k, v in parts.items()}
     return SubgoalData(cat(hl), cat(ll), kept)
+
+
+class ScoreRecorder:
+    """Wraps a ``score_many`` to keep every request's (init, candidates, values) per demo, for the D_g dump."""
+
+    def __init__(self) -> None:
+        self.calls: dict[int, list[tuple[int, np.ndarray, np.ndarray]]] = {}
+
+    def __call__(self, score_many: ManyScore) -> ManyScore:
+        def recorded(requests: list[tuple[int, int, np.ndarray]]) -> list[np.ndarray]:
+            values = score_many(requests)
+            for (d, init, cand), v in zip(requests, values):
+                self.calls.setdefault(d, []).append((init, np.array(cand), np.array(v)))
+            return values
+        return recorded
+
+
+def write_subgoal_file(path, dg: SubgoalData, demo_lengths: Sequence[int], recorder: ScoreRecorder | None,
+                       attrs: dict) -> None:
+    """D_g as HDF5 (SPEC §3): per demo the subgoal indices, its (state, subgoal, next state, goal) rows and
+    the critic values each segment was chosen from; written to a temporary file, then renamed."""
+    import json
+    import os
+    from pathlib import Path
+
+    import h5py
+
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    offsets = np.concatenate([[0], np.cumsum([n - 1 for n in demo_lengths])])
+    with h5py.File(tmp, "w") as f:
+        f.attrs["pear_dg_format_version"] = 1
+        f.attrs["relabel"] = json.dumps(attrs)
+        for i, subs in enumerate(dg.subgoals):
+            g = f.create_group(f"demo_{i}")
+            g.create_dataset("subgoal_indices", data=np.asarray(subs, np.int64))
+            rows = slice(int(offsets[i]), int(offsets[i + 1]))
+            for key in ("obs", "goal", "subgoal", "next_obs", "r", "seg"):
+                g.create_dataset({"obs": "states", "goal": "final_goals", "subgoal": "subgoals", "next_obs":
+                                  "next_states", "r": "rewards", "seg": "subgoal_index"}[key], data=dg.hl[key][rows])
+            calls = recorder.calls.get(i, []) if recorder else []
+            if calls:
+                g.create_dataset("score_init", data=np.array([c[0] for c in calls], np.int64))
+                g.create_dataset("score_offsets", data=np.cumsum([0] + [len(c[1]) for c in calls]).astype(np.int64))
+                g.create_dataset("score_candidates", data=np.concatenate([c[1] for c in calls]).astype(np.int64))
+                g.create_dataset("score_q", data=np.concatenate([c[2] for c in calls]).astype(np.float32))
+        f.attrs["num_demos"] = len(dg.subgoals)
+        f.attrs["num_rows"] = len(dg)
+    os.replace(tmp, path)

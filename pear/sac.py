@@ -73,8 +73,9 @@ class Actor(nn.Module):
 
     @torch.no_grad()
     def act(self, x: torch.Tensor, deterministic: bool) -> torch.Tensor:
-        a, _, mean = self(x)
-        return mean if deterministic else a
+        if deterministic:
+            return torch.tanh(self.net(x).float().chunk(2, dim=-1)[0])
+        return self(x)[0]
 
 
 class TwinQ(nn.Module):
@@ -141,12 +142,13 @@ class SAC(nn.Module):
         self.critic_target = TwinQ(obs_dim + act_dim, cfg.hidden)
         self.critic_target.load_state_dict(self.critic.state_dict())
         self.critic_target.requires_grad_(False)
-        self.log_alpha = nn.Parameter(torch.tensor(math.log(cfg.alpha)), requires_grad=cfg.autotune)
+        self.log_alpha = nn.Parameter(torch.tensor(math.log(cfg.alpha) if cfg.alpha > 0 else -math.inf),
+                                      requires_grad=cfg.autotune)
         self.target_entropy = cfg.target_entropy if cfg.target_entropy is not None else -float(act_dim)
         groups = [{"params": self.actor.parameters()}, {"params": self.critic.parameters()}]
         if cfg.autotune:
             groups.append({"params": [self.log_alpha]})
-        self.optimizer = torch.optim.Adam(groups, lr=cfg.lr)
+        self.optimizer = torch.optim.Adam(groups, lr=cfg.lr, fused=True)
         self.q_low = -1.0 / (1.0 - cfg.gamma)
 
     @property

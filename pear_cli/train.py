@@ -1,0 +1,71 @@
+"""`pear train`: train one algorithm on one environment into a run folder (resumable)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.table import Table
+
+from pear.errors import UsageError
+from pear_cli.common import err_console, out_console, parse_sets, print_json, progress_bar
+
+
+def register(app: typer.Typer) -> None:
+    app.command("train")(train)
+
+
+def train(
+    algo: str = typer.Option(..., "--algo", help="Algorithm preset: pear-irl, pear-bc, their -no-margin variants, "
+                             "pear-rpl, rpl, hier, hbc, flat, her-bc, bc."),
+    env: str = typer.Option(..., "--env", help="Environment short name (see `pear envs`)."),
+    seed: int = typer.Option(0, "--seed", help="Seed of networks, exploration and sampling."),
+    preset: str = typer.Option("cpu", "--preset", help="cpu (learns in minutes on 2 cores) or paper (authors' sizes)."),
+    steps: Optional[int] = typer.Option(None, "--steps", help="Total env steps [default: the preset's per-env value]."),
+    demos: Optional[Path] = typer.Option(None, "--demos", help="Demo HDF5 file [default: data/<env>_demos.h5]."),
+    sets: Optional[list[str]] = typer.Option(None, "--set", help="Override any config field, key=value (repeatable)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Run folder [default: runs/<algo>-<env>-s<seed>]."),
+    resume: bool = typer.Option(False, "--resume", help="Continue the run folder's checkpoint."),
+    as_json: bool = typer.Option(False, "--json", help="Print the metrics rows as JSON (no progress bar)."),
+) -> None:
+    """Train with the one shared loop; writes config.json, metrics.jsonl and checkpoint.pt to the run folder."""
+    from pear.presets import resolve
+    from pear.trainer import CHECKPOINT, Trainer
+
+    overrides = parse_sets(sets)
+    overrides["seed"] = seed
+    if steps is not None:
+        overrides["steps"] = steps
+    if demos is None and "demos" not in overrides and Path("data", f"{env}_demos.h5").exists():
+        demos = Path("data", f"{env}_demos.h5")
+    if demos is not None:
+        overrides["demos"] = str(demos)
+    cfg = resolve(algo, env, preset, overrides)
+    out = out or Path("runs") / f"{algo}-{env}-s{seed}"
+    if (out / CHECKPOINT).exists() and not resume:
+        raise UsageError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
+    trainer = Trainer(cfg, out)
+    resumed = trainer.resume() if resume else False
+    with progress_bar(disable=as_json) as bar:
+        task = bar.add_task(f"train {algo} on {env}", total=cfg.steps, completed=trainer.env_steps,
+                            note="resumed" if resumed else "")
+
+        def progress(step: int, row: dict | None) -> None:
+            note = f"test success {row['test_success']:.2f}" if row else None
+            bar.update(task, completed=step, **({"note": note} if note else {}))
+            if row and not as_json:
+                err_console.print(f"step {row['step']:>8}: test {row['test_success']:.2f} "
+                                  f"train {row['train_success']:.2f} ({row['wall_time']:.0f} s)")
+
+        rows = trainer.run(progress)
+    if as_json:
+        print_json({"run": str(out), "metrics": rows})
+        return
+    last = rows[-1]
+    table = Table(title=f"{algo} on {env}, seed {seed} -> {out}", show_header=False)
+    for key in ("env_steps", "test_success", "test_episodes", "train_success", "nonstationarity", "wall_time",
+                "relabel_time"):
+        v = last.get(key)
+        table.add_row(key, f"{v:.3f}" if isinstance(v, float) else str(v))
+    out_console.print(table)
