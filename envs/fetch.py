@@ -167,10 +167,14 @@ class FetchTaskEnv(PearGoalEnv):
         """``obs_mode``: "paper" (20-d, with velocities) or "authors" (9-d); ``delta``: success radius."""
         if obs_mode not in OBS_MODES:
             raise UsageError(f"obs_mode must be one of {OBS_MODES}, got {obs_mode!r}")
+        try:
+            delta = float(delta)
+        except (TypeError, ValueError):
+            raise UsageError(f"delta must be a positive number, got {delta!r}") from None
         if not (np.isfinite(delta) and delta > 0):
             raise UsageError(f"delta must be a positive number, got {delta!r}")
         self.obs_mode = obs_mode
-        self.delta = float(delta)
+        self.delta = delta
         super().__init__(render_mode=render_mode, width=width, height=height)
 
     # ------------------------------------------------------------ scene
@@ -275,8 +279,8 @@ class FetchTaskEnv(PearGoalEnv):
     # ------------------------------------------------------------ rendering
     def _camera(self) -> dict[str, Any]:
         """Oblique view from the front-right of the table: work area, fixtures, goal and gripper unoccluded."""
-        return {"lookat": np.array([TABLE_CENTER[0], TABLE_CENTER[1], TABLE_Z + 0.03]), "distance": 1.2,
-                "azimuth": 120.0, "elevation": -40.0}
+        return {"lookat": np.array([TABLE_CENTER[0] + 0.03, TABLE_CENTER[1], TABLE_Z + 0.02]), "distance": 1.05,
+                "azimuth": 115.0, "elevation": -50.0}
 
 
 def _add_block(spec: mujoco.MjSpec) -> None:
