@@ -7,13 +7,25 @@ task), so the fingers stay closed and only the arm moves. A mocap body welded to
 ``gripper + 0.05 * a[:2]`` in the plane at a fixed height; ``a[2]`` and ``a[3]`` are ignored.
 
 Layout (the appendix, on a W x H = 11 x 11 grid of 4.6 cm cells, the authors' block size): the outer
-ring of cells is a border wall, so the appendix's gate ranges are exactly the inner part of each wall
-segment. One vertical wall fills column ``W_P`` and one horizontal wall row ``H_P``; the appendix draws
-them from [1, W-2] and the gates from [1, W_P-1], [W_P+1, W-2] (horizontal wall) and [1, H_P-1],
-[H_P+1, H-2] (vertical wall). Only W_P in [2, W-3] leaves both gate ranges (and both rooms) non-empty,
-so that is the range drawn. Walls are 121 pre-declared 4.6 x 4.6 x 4 cm box geoms, one per cell;
-a cell without wall has its block switched off (no collision, fully transparent).
+ring of cells is a border wall. One vertical wall fills column ``W_P``, one horizontal wall row ``H_P``,
+and each of the four wall segments has one gate (a missing block). The appendix picks W_P from
+"(1, W-2)" and the gates from "(1, W_P-1)", "(W_P+1, W-2)" (horizontal wall) and "(1, H_P-1)",
+"(H_P+1, H-2)" (vertical wall). With the gate ranges read as inclusive, they are exactly the inner cells
+of each segment, and they are all non-empty only for W_P in [2, W-3] (the open interval (1, W-2)), which
+is what is drawn; likewise for H_P. A gate (4.6 cm) leaves about 8 mm of play on each side of the
+closed fingers (3.0 x 2.7 cm). Walls are 121 pre-declared 4.6 x 4.6 x 4 cm box geoms, one per cell: a
+block not in use is switched off (``contype = conaffinity = 0``, alpha 0), so it neither collides nor
+shows. The blocks are compiled colliding, because MuJoCo leaves geoms that cannot collide at compile
+time out of collision detection for good.
 
+Start and goal are cell centres at gripper height. ``goal_mode="random"`` (default): a random cell in
+one room and a random cell in another room. ``"fixed"`` (as the authors): start (1, 1), goal (W-2, H-2),
+opposite corners, always in diagonal rooms. The configuration vector is
+``[W_P, H_P, gate_left_i, gate_right_i, gate_low_j, gate_high_j, start_i, start_j, goal_i, goal_j]``.
+At reset the arm is put at rest over the start cell: from a home pose it follows the mocap for
+``SETTLE_STEPS`` physics steps with all walls off (a pure function of the start cell, cached per cell).
+
+Observation (124): grip-site xyz (3) + the wall grid (121, 1 = wall). Achieved goal: grip-site xyz.
 Grid convention: ``wall_grid()[i, j]`` is cell column ``i`` (along x) and row ``j`` (along y); the
 observation holds it flattened in C order (``i * H + j``).
 """
@@ -121,7 +133,7 @@ class MazeEnv(PearGoalEnv):
                     name=f"block_{i}_{j}", type=mujoco.mjtGeom.mjGEOM_BOX,
                     pos=[x0 + (i + 0.5) * CELL, y0 + (j + 0.5) * CELL, TABLE_TOP + BLOCK_HEIGHT / 2],
                     size=[CELL / 2, CELL / 2, BLOCK_HEIGHT / 2], rgba=[0.45, 0.3, 0.2, 1.0],
-                )  # compiled colliding: MuJoCo leaves geoms that cannot collide at compile time out for good
+                )  # compiled colliding (see the module docstring), switched off below
         model = spec.compile()
         data = mujoco.MjData(model)
         model.eq_data[0, 3:10] = [0, 0, 0, 1, 0, 0, 0]  # weld: gripper frame = mocap frame (as the Fetch envs)

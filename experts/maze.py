@@ -1,4 +1,4 @@
-"""RRT-connect planner with shortcutting and a go-to controller for the maze (paper appendix A).
+"""RRT-connect planner with shortcutting and a go-to controller: the maze expert of the paper's appendix.
 
 The planner works in continuous xy with privileged knowledge of the wall blocks (``env.wall_boxes()``),
 each grown by the gripper's footprint (``env.gripper_half_extents``) plus a safety margin, so the
@@ -62,7 +62,12 @@ class RRTExpert:
                 self._best, self._stall = dist, 0
             else:
                 self._stall += 1
-            if self._stall > 15:  # stuck against a wall: replan from here
+            if self._stall > 15 and dist < 3 * self.waypoint_tol:
+                # at rest just short of the waypoint (the soft weld leaves a small steady-state offset
+                # where the arm is folded or stretched): count it as reached
+                self._k, self._best, self._stall = self._k + 1, np.inf, 0
+                target = self.path[self._k]
+            elif self._stall > 15:  # stuck against a wall: replan from here
                 self.path = self.plan(pos, self.goal)
                 self._k, self._best, self._stall = 1, np.inf, 0
                 target = self.path[min(self._k, len(self.path) - 1)]

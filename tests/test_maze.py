@@ -212,3 +212,33 @@ def test_planner_is_deterministic_per_configuration():
     p1.reset(env_a, obs)
     p2.reset(env_a, obs)
     np.testing.assert_array_equal(p1.path, p2.path)
+
+
+def test_slab_test_agrees_with_dense_sampling(env):
+    obs, _ = env.reset(options={"split": "test", "index": 4})
+    expert = RRTExpert()
+    expert.reset(env, obs)
+    rng = np.random.default_rng(0)
+    low, high = env.bounds
+    a, b = rng.uniform(low, high, size=(300, 2)), rng.uniform(low, high, size=(300, 2))
+    b[:50, 0] = a[:50, 0]  # axis-parallel segments exercise the zero-direction case
+    b[50:100, 1] = a[50:100, 1]
+    t = np.linspace(0, 1, 2001)[:, None, None]
+    dense = expert.point_free((a + t * (b - a)).reshape(-1, 2)).reshape(len(t), -1).all(axis=0)
+    np.testing.assert_array_equal(expert.segments_free(a, b), dense)
+
+
+def test_replanning_from_inside_the_safety_margin(env):
+    """A gripper pressed against a wall (inside the planner's margin) still gets a way out and a path."""
+    obs, _ = env.reset(options={"split": "train", "index": 6})
+    expert = RRTExpert()
+    expert.reset(env, obs)
+    lay = env.layout()
+    face = env.grid_origin[0] + lay["wall_col"] * env.cell_size
+    j = next(j for j in range(1, H - 1) if env.wall_grid()[lay["wall_col"], j] and j != lay["wall_row"])
+    pressed = np.array([face - env.gripper_half_extents[0] - 0.001, env.cell_center(0, j)[1]])
+    assert env.is_free(pressed) and not expert.point_free(pressed)[0]
+    path = expert.plan(pressed, obs["desired_goal"][:2])
+    assert expert.point_free(path[1])[0]
+    np.testing.assert_allclose(path[-1], obs["desired_goal"][:2])
+    assert expert.segments_free(path[1:-1], path[2:]).all()
