@@ -78,7 +78,7 @@ def evaluate(env, agent, split: str = "test", episodes: int = 100) -> dict[str, 
     results = [rollout(env, agent, split, i, deterministic=True, learn=False) for i in range(episodes)]
     succ = [r[0] for r in results]
     ns = [r[1] for r in results if not np.isnan(r[1])]
-    return {"success": float(np.mean(succ)), "nonstationarity": float(np.mean(ns)) if ns else float("nan"),
+    return {"success": float(np.mean(succ)), "nonstationarity": float(np.mean(ns)) if ns else None,
             "episodes": episodes}
 
 
@@ -166,7 +166,7 @@ class Trainer:
         row.update({k: float(np.mean(v)) for k, v in sorted(self._losses.items())})
         row.update(wall_time=round(self.wall, 2), relabel_time=round(getattr(self.agent, "relabel_seconds", 0.0), 3))
         self._losses, self._train_success = {}, []
-        return row
+        return {k: None if isinstance(v, float) and np.isnan(v) else v for k, v in row.items()}
 
     def run(self, progress: Callable[[int, dict | None], None] | None = None) -> list[dict[str, Any]]:
         """Train until ``cfg.steps`` env steps, then a final evaluation with ``final_eval_episodes``."""

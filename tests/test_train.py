@@ -1,0 +1,134 @@
+"""End-to-end training on the numpy point mass: every algorithm runs, CLI save/load, determinism, resume."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+from pear.presets import ALGOS, resolve
+from pear.trainer import CHECKPOINT, METRICS, TIMING_KEYS, Trainer
+from pear_cli.app import run as cli
+
+from pointmass import ENV, write_demos
+
+SMALL = {"steps": 300, "eval_every": 150, "eval_episodes": 4, "eval_train_episodes": 2, "final_eval_episodes": 4,
+         "repopulate_every": 150, "hidden": (32, 32), "batch_size": 32, "updates_per_episode": 3, "n_demos": 8}
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory) -> Path:
+    return write_demos(tmp_path_factory.mktemp("demos") / "pm.h5", 10)
+
+
+def _cfg(algo: str, demos: Path, **over):
+    needs_demos = ALGOS[algo].get("il", "irl") != "none" or ALGOS[algo].get("relabel", "adaptive") != "none"
+    return resolve(algo, ENV, "cpu", {**SMALL, "demos": str(demos) if needs_demos else "", **over})
+
+
+def _strip(rows):
+    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows]
+
+
+@pytest.mark.parametrize("algo", sorted(ALGOS))
+def test_every_algorithm_trains(algo, demos, tmp_path):
+    rows = Trainer(_cfg(algo, demos), tmp_path / algo).run()
+    assert [r["step"] for r in rows] == [0, 150, 300]
+    assert rows[-1]["final"] and all(0.0 <= r["test_success"] <= 1.0 for r in rows)
+    loss_keys = [k for k in rows[-1] if k.endswith("/loss_q") or k.endswith("/bc") or k.endswith("/disc")]
+    assert loss_keys and all(np.isfinite(rows[-1][k]) for k in loss_keys)
+    assert (tmp_path / algo / CHECKPOINT).exists()
+
+
+def test_same_seed_same_metrics_other_seed_differs(demos, tmp_path):
+    a = Trainer(_cfg("pear-irl", demos), tmp_path / "a").run()
+    b = Trainer(_cfg("pear-irl", demos), tmp_path / "b").run()
+    c = Trainer(_cfg("pear-irl", demos, seed=1), tmp_path / "c").run()
+    assert _strip(a) == _strip(b)
+    assert _strip(a) != _strip(c)
+
+
+class _Kill(Exception):
+    pass
+
+
+@pytest.mark.parametrize("algo", ["pear-bc", "pear-irl"])
+def test_resume_after_interruption_equals_uninterrupted(algo, demos, tmp_path):
+    cfg = _cfg(algo, demos, steps=450)
+    full = Trainer(cfg, tmp_path / "full").run()
+
+    def killer(step, row):  # die in the middle of the episodes after the second checkpoint
+        if row is None and step > 200:
+            raise _Kill
+    with pytest.raises(_Kill):
+        Trainer(cfg, tmp_path / "cut").run(killer)
+    saved = [json.loads(line) for line in (tmp_path / "cut" / METRICS).read_text().splitlines()]
+    assert len(saved) == 2
+    t = Trainer(cfg, tmp_path / "cut")
+    assert t.resume()
+    assert _strip(t.run()) == _strip(full)
+
+
+def test_cli_train_eval_relabel(demos, tmp_path):
+    run = tmp_path / "run"
+    sets = [f"--set={k}={','.join(map(str, v)) if isinstance(v, tuple) else v}" for k, v in SMALL.items()]
+    argv = ["train", "--algo", "pear-bc", "--env", ENV, "--demos", str(demos), "--out", str(run), "--json", *sets]
+    assert cli(argv) == 0
+    rows = [json.loads(line) for line in (run / METRICS).read_text().splitlines()]
+    assert rows[-1]["env_steps"] == 300
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["algo"] == "pear-bc" and cfg["hidden"] == [32, 32]
+    # a second train into the same folder needs --resume; with it, the finished run has nothing to do
+    assert cli(argv) == 2
+    assert cli(argv + ["--resume"]) == 0
+    # load the checkpoint into a fresh process-like state and evaluate
+    assert cli(["eval", "--run", str(run), "--episodes", "5", "--json"]) == 0
+    out = tmp_path / "dg.h5"
+    assert cli(["relabel", "--run", str(run), "--demos", str(demos), "--out", str(out)]) == 0
+    with h5py.File(out) as f:
+        relabel = json.loads(f.attrs["relabel"])
+        assert relabel["env_steps"] == 300 and relabel["relabel"] == "adaptive"
+        g = f["demo_0"]
+        subs = g["subgoal_indices"][()]
+        assert subs[-1] == len(g["states"]) and (np.diff(subs) > 0).all()
+        assert len(g["score_offsets"]) == len(g["score_init"]) + 1 == len(subs) + 1
+        np.testing.assert_array_equal(g["score_init"][1:], subs[:-1])
+
+
+def test_checkpoint_load_reproduces_policy(demos, tmp_path):
+    from pear.trainer import evaluate, load_run
+    trainer = Trainer(_cfg("pear-irl", demos), tmp_path / "r")
+    trainer.run()
+    loaded, _ = load_run(tmp_path / "r")
+    x = np.random.default_rng(0).standard_normal((7, 3))
+    for a, b in zip(trainer.agent.levels, loaded.agent.levels):
+        ga = np.random.default_rng(1).standard_normal((7, 2))
+        assert np.array_equal(a.act(x, ga, True), b.act(x, ga, True))
+    assert evaluate(trainer.eval_env, trainer.agent, "test", 4) == evaluate(loaded.eval_env, loaded.agent, "test", 4)
+
+
+@pytest.mark.parametrize("argv,code", [
+    (["train", "--algo", "nope", "--env", ENV], 2),
+    (["train", "--algo", "pear-bc", "--env", ENV, "--demos", "/nonexistent.h5"], 2),
+    (["train", "--algo", "pear-bc", "--env", ENV, "--set", "no_such_key=1"], 2),
+    (["train", "--algo", "pear-bc", "--env", ENV, "--set", "steps=abc"], 2),
+    (["eval", "--run", "/nonexistent-run"], 2),
+])
+def test_bad_inputs_exit_with_usage_error(argv, code, capsys):
+    assert cli(argv) == code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error:")
+
+
+def test_learning_signal_flat_her(tmp_path):
+    """Flat SAC+HER solves the point mass within a few thousand steps: the core learns."""
+    torch.manual_seed(0)
+    cfg = resolve("flat", ENV, "cpu", {**SMALL, "steps": 2400, "eval_every": 2400, "eval_episodes": 20,
+                                       "final_eval_episodes": 20, "hidden": (64, 64), "batch_size": 128,
+                                       "updates_per_episode": 20, "rl_scale": 1.0})
+    rows = Trainer(cfg, tmp_path / "flat").run()
+    assert rows[-1]["test_success"] >= 0.8
