@@ -200,7 +200,8 @@ class FetchTaskEnv(PearGoalEnv):
         self._finger_act = np.array([model.actuator(f"robot0:{s}_gripper_finger_joint").id for s in ("l", "r")])
         self._dt = self.n_substeps * model.opt.timestep
         self._vel = np.zeros(6)
-        # park the object far from the arm while the arm settles into its reset pose
+        # keep the object clear of the arm while it settles (only the robot's part of this state is
+        # reused: _place_object overwrites the object's pose and velocity)
         data.qpos[self._object_qadr:self._object_qadr + 3] = [TABLE_CENTER[0], TABLE_CENTER[1] + 0.2, 1.0]
         fetch_initial_pose(model, data, self.n_substeps)
         self._init_qpos = data.qpos.copy()
