@@ -24,18 +24,21 @@ def maze_demos(tmp_path_factory):
     return path
 
 
-def test_replaying_actions_from_the_stored_configuration_reproduces_states(maze_demos):
-    env = pear.envs.make("maze")
-    for ep in read_demos(maze_demos)[:2]:
-        obs, _ = env.reset(seed=ep.seed, options={"split": ep.split, "index": ep.config_index})
-        for t in range(len(ep)):
-            np.testing.assert_array_equal(env.get_state(), ep.states[t])
-            for k in OBS_KEYS:
-                np.testing.assert_array_equal(obs[k], ep.obs[k][t])
-            obs, reward, _, _, info = env.step(ep.actions[t])
-            np.testing.assert_array_equal(obs["observation"], ep.next_obs["observation"][t])
-            assert reward == ep.rewards[t] and info["is_success"] == bool(ep.successes[t])
-        assert ep.success and info["is_success"]
+@pytest.mark.parametrize("name", sorted(pear.envs.REGISTRY))
+def test_replaying_actions_from_the_stored_configuration_reproduces_states(name, tmp_path):
+    path = tmp_path / f"{name}.h5"
+    collect(name, 1, path, seed=5, keep_failed=True, max_attempts=1)
+    env = pear.envs.make(name)
+    (ep,) = read_demos(path)
+    obs, _ = env.reset(seed=ep.seed, options={"split": ep.split, "index": ep.config_index})
+    for t in range(len(ep)):
+        np.testing.assert_array_equal(env.get_state(), ep.states[t])
+        for k in OBS_KEYS:
+            np.testing.assert_array_equal(obs[k], ep.obs[k][t])
+        obs, reward, _, _, info = env.step(ep.actions[t])
+        np.testing.assert_array_equal(obs["observation"], ep.next_obs["observation"][t])
+        assert reward == ep.rewards[t] and info["is_success"] == bool(ep.successes[t])
+    assert info["is_success"] == ep.success
 
 
 def test_setting_a_stored_state_continues_the_demo(maze_demos):
