@@ -31,6 +31,8 @@ POOL_SIZE = 300
 SPLIT_SIZE = 100
 # mj_getState spec stored as the "states" of a demo: everything needed to continue bit-exactly.
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+#: warnings MuJoCo raises before it resets a blown-up simulation
+_BLOWUP_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL)
 
 
 def _name_seed(name: str, salt: str) -> int:
@@ -63,6 +65,8 @@ class PearGoalEnv(gym.Env):
         self.width, self.height = width, height
         self.model, self.data = self._build_model()
         self._renderer: mujoco.Renderer | None = None
+        self._warn_data: mujoco.MjData | None = None
+        self._warn_stats: list = []
         self._t = 0
         self._unstable = False
         self._split, self._index = "train", 0
@@ -129,6 +133,11 @@ class PearGoalEnv(gym.Env):
         return _POOLS[key]
 
     @property
+    def dt(self) -> float:
+        """Simulated seconds per env step (MuJoCo timestep x n_substeps); 1 / dt is the control rate."""
+        return float(self.model.opt.timestep) * self.n_substeps
+
+    @property
     def configuration(self) -> tuple[str, int]:
         """(split, index) of the configuration of the current episode."""
         return self._split, self._index
@@ -173,7 +182,7 @@ class PearGoalEnv(gym.Env):
         obs = self._get_obs()
         success = bool(self.success(obs["achieved_goal"], self._goal))
         info = {"is_success": success, "unstable": self._unstable}
-        reward = float(self.compute_reward(obs["achieved_goal"], self._goal, info))
+        reward = 0.0 if success else -1.0  # == compute_reward(), without a second distance computation
         return obs, reward, False, self._t >= self.horizon, info
 
     def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray | float:
@@ -189,9 +198,15 @@ class PearGoalEnv(gym.Env):
         }
 
     def _check_stability(self) -> None:
-        """Mark the episode unstable after a MuJoCo blow-up (it may silently reset the sim)."""
-        bad = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
-        if bad or not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
+        """Mark the episode unstable after a MuJoCo blow-up (it may silently reset the sim).
+
+        MuJoCo itself checks qpos/qvel/qacc for NaN, inf and huge values each step and counts a
+        warning before resetting, so reading the three counters (views kept per MjData) suffices.
+        """
+        if self._warn_data is not self.data:
+            self._warn_data = self.data
+            self._warn_stats = [self.data.warning[int(w)] for w in _BLOWUP_WARNINGS]
+        if any(w.number for w in self._warn_stats):
             self._unstable = True
 
     # ------------------------------------------------------------ state I/O
@@ -236,6 +251,7 @@ class PearGoalEnv(gym.Env):
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state["_renderer"] = None  # GL contexts do not pickle; recreated on demand
+        state["_warn_data"], state["_warn_stats"] = None, []  # views into MjData, rebuilt on demand
         return state
 
 

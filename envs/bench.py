@@ -12,20 +12,21 @@ import mujoco
 import numpy as np
 
 
-def physics_rate(env: Any, n: int = 4000) -> float:
-    """Raw mj_step calls per second on a copy of the env's current simulation state (one C loop)."""
-    data = mujoco.MjData(env.model)
-    mujoco.mj_copyData(data, env.model, env.data)
-    t0 = time.perf_counter()
-    mujoco.mj_step(env.model, data, nstep=n)
-    return n / (time.perf_counter() - t0)
+#: the inputs an env step writes into the simulation (held constant over its substeps)
+_INPUTS = (mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_MOCAP_POS | mujoco.mjtState.mjSTATE_MOCAP_QUAT
+           | mujoco.mjtState.mjSTATE_QFRC_APPLIED | mujoco.mjtState.mjSTATE_XFRC_APPLIED
+           | mujoco.mjtState.mjSTATE_EQ_ACTIVE)
+_FULL = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
+def _actions(env: Any, n: int, seed: int) -> np.ndarray:
+    space = env.action_space
+    return np.random.default_rng(seed).uniform(space.low, space.high, size=(n, *space.shape)).astype(space.dtype)
 
 
 def env_rate(env: Any, n: int, seed: int = 0) -> float:
     """env.step() calls per second with uniform random actions, resetting at the end of each episode."""
-    rng = np.random.default_rng(seed)
-    space = env.action_space
-    actions = rng.uniform(space.low, space.high, size=(n, *space.shape)).astype(space.dtype)
+    actions = _actions(env, n, seed)
     env.reset(seed=seed)
     t0 = time.perf_counter()
     for a in actions:
@@ -33,6 +34,37 @@ def env_rate(env: Any, n: int, seed: int = 0) -> float:
         if terminated or truncated:
             env.reset()
     return n / (time.perf_counter() - t0)
+
+
+def physics_rate(env: Any, n: int, seed: int = 0) -> float:
+    """Raw mj_step rate on the very trajectory env_rate(env, n, seed) produces.
+
+    An untimed pass through the env records, per step, the simulation inputs it wrote (ctrl, mocap,
+    applied forces) and the state at each episode start; the timed pass replays those inputs with one
+    ``mj_setState`` and one ``mj_step(nstep=n_substeps)`` per env step, i.e. the same physics without
+    the env's Python. Returns mj_step calls per second.
+    """
+    m = env.model
+    starts: dict[int, np.ndarray] = {}
+    inputs = np.empty((n, mujoco.mj_stateSize(m, _INPUTS)))
+    env.reset(seed=seed)
+    starts[0] = env.get_state()
+    for t, a in enumerate(_actions(env, n, seed)):
+        _, _, terminated, truncated, _ = env.step(a)
+        mujoco.mj_getState(m, env.data, inputs[t], _INPUTS)
+        if terminated or truncated:
+            env.reset()
+            starts[t + 1] = env.get_state()
+    data = mujoco.MjData(m)
+    mujoco.mj_copyData(data, m, env.data)
+    nsub = int(env.n_substeps)
+    t0 = time.perf_counter()
+    for t in range(n):
+        if t in starts:
+            mujoco.mj_setState(m, data, starts[t], _FULL)
+        mujoco.mj_setState(m, data, inputs[t], _INPUTS)
+        mujoco.mj_step(m, data, nstep=nsub)
+    return n * nsub / (time.perf_counter() - t0)
 
 
 def make_reference(env_id: str) -> Any:
@@ -49,7 +81,7 @@ def benchmark(env: Any, *, steps: int = 2000, repeats: int = 5, reference: Any |
     env_rates, raw_rates, ref_rates = [], [], []
     for r in range(repeats):
         env_rates.append(env_rate(env, steps, seed=r))
-        raw_rates.append(physics_rate(env, steps * env.n_substeps // 4))
+        raw_rates.append(physics_rate(env, steps, seed=r))
         if reference is not None:
             ref_rates.append(env_rate(reference, steps, seed=r))
     env_med, raw_med = float(np.median(env_rates)), float(np.median(raw_rates))

@@ -48,3 +48,10 @@ def test_console_script_exit_code_without_traceback():
     proc = subprocess.run([sys.executable, "-m", "pear_cli", "collect", "--env", "nope"], capture_output=True, text=True)
     assert proc.returncode == 2
     assert proc.stderr.strip() == "error: unknown env 'nope'; choose one of: " + ", ".join(pear.envs.REGISTRY)
+
+
+def test_bench_env_reports_ratio_against_raw_physics(capsys):
+    assert run(["bench", "env", "--env", "maze", "--steps", "60", "--repeats", "1", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["n_substeps"] == 20 and d["bound_env_steps_per_s"] == pytest.approx(d["mj_steps_per_s"] / 20)
+    assert 0.2 < d["ratio_to_bound"] < 1.5

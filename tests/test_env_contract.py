@@ -102,3 +102,14 @@ def test_pickle_round_trip(env):
     a = env.action_space.sample()
     np.testing.assert_array_equal(env.step(a)[0]["observation"], clone.step(a)[0]["observation"])
     clone.close()
+
+
+def test_blow_up_marks_the_episode_unstable_until_reset(env):
+    env.reset(seed=6)
+    env.data.qvel[:] = np.nan
+    _, _, _, _, info = env.step(env.action_space.sample())
+    assert info["unstable"]
+    _, _, _, _, info = env.step(env.action_space.sample())
+    assert info["unstable"]  # sticky for the episode
+    env.reset(seed=6)
+    assert not env.step(env.action_space.sample())[4]["unstable"]
