@@ -39,10 +39,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, ClassVar
 
-import gymnasium_robotics
 import mujoco
 import numpy as np
 
+from pear.envs.assets import robotics_assets
 from pear.envs.base import PearGoalEnv
 from pear.errors import UsageError
 
@@ -95,7 +95,7 @@ OBS_MODES = ("paper", "authors")
 
 def fetch_asset_dir() -> Path:
     """Folder of the Fetch MJCF files inside the installed gymnasium-robotics."""
-    return Path(gymnasium_robotics.__file__).parent / "envs" / "assets" / "fetch"
+    return robotics_assets() / "fetch"
 
 
 def load_fetch_spec(tray: bool = True) -> mujoco.MjSpec:

@@ -32,7 +32,6 @@ observation holds it flattened in C order (``i * H + j``).
 
 from __future__ import annotations
 
-import importlib.util
 import os
 from typing import Any, ClassVar, Hashable
 
@@ -40,6 +39,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from pear.envs.assets import robotics_assets
 from pear.envs.base import PearGoalEnv
 from pear.errors import UsageError
 
@@ -62,16 +62,8 @@ _CFG_FIELDS = ("wall_col", "wall_row", "gate_left_i", "gate_right_i", "gate_low_
                "start_i", "start_j", "goal_i", "goal_j")
 
 
-def _fetch_asset_dir() -> str:
-    """Folder of gymnasium-robotics' MuJoCo assets, found without importing the package (slow, noisy)."""
-    spec = importlib.util.find_spec("gymnasium_robotics")
-    if spec is None or not spec.submodule_search_locations:
-        raise UsageError("the maze env needs gymnasium-robotics for the Fetch assets")
-    return os.path.join(list(spec.submodule_search_locations)[0], "envs", "assets")
-
-
 def _scene_xml() -> str:
-    assets = _fetch_asset_dir()
+    assets = str(robotics_assets())
     fetch = os.path.join(assets, "fetch")
     half = W * CELL / 2 + 0.03
     cx, cy = GRID_CENTER
