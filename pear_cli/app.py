@@ -33,6 +33,7 @@ COMMAND_MODULES = [
     "pear_cli.render",
     "pear_cli.report",
     "pear_cli.train", "pear_cli.eval", "pear_cli.relabel", "pear_cli.bench_learn",
+    "pear_cli.sweep",
 ]
 
 

@@ -8,7 +8,7 @@ from typing import Optional
 import typer
 from rich.table import Table
 
-from pear.errors import PearError
+from pear.errors import PearError, UsageError
 
 from pear_cli.common import err_console, parse_sets, print_json, progress_bar
 
@@ -29,10 +29,19 @@ def collect(
     max_attempts: Optional[int] = typer.Option(None, "--max-attempts", help="Stop after this many expert attempts [default: 3 x episodes]."),
     env_set: Optional[list[str]] = typer.Option(None, "--set", help="Environment constructor option key=value (repeatable)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON (no progress bar)."),
+    formats: str = typer.Option("hdf5", "--format", help="Comma-separated: hdf5 (always written: the crash-safe "
+                                "primary), lerobot (FILE_lerobot/), minari; exports are made once collection is done."),
 ) -> None:
     """Run the environment's scripted expert and write demonstrations (robomimic-layout HDF5)."""
     import pear.collect
     import pear.envs
+    from pear_cli.dataset import EXPORT_FORMATS, check_export_ready, export
+
+    exports = [f.strip() for f in formats.split(",") if f.strip() and f.strip() != "hdf5"]
+    for fmt in exports:
+        if fmt not in EXPORT_FORMATS:
+            raise UsageError(f"--format takes hdf5, {', '.join(EXPORT_FORMATS)}; got {fmt!r}")
+        check_export_ready(fmt)
 
     entry = pear.envs.resolve(env)
     out = out or Path("data") / f"{entry.name}_demos.h5"
@@ -54,5 +63,10 @@ def collect(
             v = summary[key]
             table.add_row(key, f"{v:.3f}" if isinstance(v, float) else str(v))
         err_console.print(table)
+    if result.kept >= episodes:
+        for fmt in exports:
+            done = export(out, fmt, overwrite=overwrite or resume, show_progress=not as_json)
+            if not as_json:
+                err_console.print(f"{fmt}: {done['out']}")
     if result.kept < episodes:
         raise PearError(f"only {result.kept} of {episodes} demos after {result.attempts} attempts (file is valid)")

@@ -1,14 +1,17 @@
-"""`pear dataset ...`: inspect and validate demo files."""
+"""`pear dataset ...`: inspect, validate and convert demo files."""
 
 from __future__ import annotations
 
+import importlib.util
+import os
 from pathlib import Path
+from typing import Optional
 
 import typer
 from rich.table import Table
 
-from pear.errors import DataError
-from pear_cli.common import err_console, out_console, print_json
+from pear.errors import DataError, UsageError
+from pear_cli.common import err_console, out_console, print_json, progress_bar
 
 dataset_app = typer.Typer(help="Inspect, validate and convert demonstration datasets.", no_args_is_help=True)
 
@@ -65,3 +68,80 @@ def validate_cmd(
             err_console.print(f"ok: {file}: {report.info.episodes} demos, {report.info.steps} steps")
     if not report.ok:
         raise DataError(f"{file}: {report.errors[0]} ({len(report.errors)} problem(s))")
+
+
+#: formats `convert` writes from an HDF5 demo file, with the default output beside it
+EXPORT_FORMATS = ("lerobot", "minari")
+
+
+def default_export_out(src: Path, fmt: str) -> Path:
+    """Where `convert`/`collect --format` put an export when --out is not given."""
+    if fmt == "lerobot":
+        return src.with_name(f"{src.stem}_lerobot")
+    if fmt == "minari":  # Minari's own datasets root, so that minari.load_dataset finds it as is
+        return Path(os.environ.get("MINARI_DATASETS_PATH", Path.home() / ".minari" / "datasets"))
+    return Path(str(src).rstrip("/") + ".h5")
+
+
+def check_export_ready(fmt: str) -> None:
+    """Fail before any long work if the library a format needs is missing."""
+    if fmt == "lerobot":
+        from pear.lerobot_io import lerobot_python
+        lerobot_python()
+    elif fmt == "minari" and importlib.util.find_spec("minari") is None:
+        raise UsageError("Minari export needs Minari: pip install 'pear-hrl[minari]'")
+
+
+def export(src: Path, fmt: str, out: Path | None = None, *, overwrite: bool = False, dataset_id: str | None = None,
+           show_progress: bool = True) -> dict:
+    """Convert between the HDF5 demo format and LeRobot / Minari; returns the converter's summary."""
+    out = out or default_export_out(src, fmt)
+    with progress_bar(disable=not show_progress) as bar:
+        task = bar.add_task(f"{fmt}: {out}", total=None, note="")
+
+        def progress(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total, note="episodes")
+
+        if fmt == "lerobot":
+            from pear.lerobot_io import export_lerobot
+            return export_lerobot(src, out, repo_id=dataset_id, overwrite=overwrite, progress=progress)
+        if fmt == "minari":
+            from pear.minari_io import export_minari
+            check_export_ready(fmt)
+            return export_minari(src, out, dataset_id=dataset_id, overwrite=overwrite, progress=progress)
+        from pear.lerobot_io import import_lerobot
+        return import_lerobot(src, out, repo_id=dataset_id, overwrite=overwrite, progress=progress)
+
+
+@dataset_app.command("convert")
+def convert(
+    src: Path = typer.Argument(..., help="An HDF5 demo file (to lerobot / minari) or a LeRobot dataset folder "
+                               "(to hdf5)."),
+    to: str = typer.Option(..., "--to", help="Target format: lerobot, minari or hdf5."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Target \\[default: lerobot: FILE_lerobot/ beside the "
+                                       "file; minari: MINARI_DATASETS_PATH or ~/.minari/datasets; hdf5: DIR.h5]."),
+    dataset_id: Optional[str] = typer.Option(None, "--id", help="LeRobot repo_id \\[default: pear/<env>] or Minari "
+                                             "dataset id \\[default: pear/<env>/expert-v0]."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing target."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON (no progress bar)."),
+) -> None:
+    """Convert demos: HDF5 -> LeRobot v3.0 or Minari, and LeRobot -> HDF5.
+
+    LeRobot runs in its own Python >= 3.12 venv (scripts/install_lerobot.sh); Minari needs pear-hrl\\[minari].
+    The target appears only when complete: an interrupted conversion leaves nothing there.
+    """
+    if to not in (*EXPORT_FORMATS, "hdf5"):
+        raise UsageError(f"--to must be lerobot, minari or hdf5, got {to!r}")
+    if not src.exists():
+        raise UsageError(f"no such file or folder: {src}")
+    if (to == "hdf5") != src.is_dir():
+        raise UsageError(f"--to {to} reads {'a LeRobot dataset folder' if to == 'hdf5' else 'an HDF5 demo file'}, "
+                         f"got {src}")
+    summary = export(src, to, out, overwrite=overwrite, dataset_id=dataset_id, show_progress=not as_json)
+    if as_json:
+        print_json(summary)
+        return
+    table = Table(title=f"{src} -> {to}", show_header=False)
+    for key, value in summary.items():
+        table.add_row(key, str(value))
+    out_console.print(table)

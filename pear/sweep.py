@@ -1,0 +1,265 @@
+"""Grids of training runs (`pear sweep`): idempotent jobs, each a subprocess with its own run folder.
+
+A :class:`Job` is a Python command line (run as ``python ARGS...`` with the worker's interpreter), a run
+folder and a ``spec`` that identifies it. The sweep never imports the trainer: a training job is
+``python -m pear_cli train ... --out RUN`` and the sweep reads only the run folder afterwards.
+
+- **Done** = the run folder holds ``sweep_done.json``, written atomically by the sweep after the command
+  exited 0. It records the spec, so a folder made by a different job is refused instead of being skipped.
+- **Interrupted** = the folder exists without the marker: the job is rerun with its ``resume_args``
+  (``--resume``, which continues the trainer's last checkpoint).
+- **Busy** = another process holds the folder's lock: a job is locked for as long as its command runs,
+  and the command inherits the lock, so a job orphaned by a killed sweep is never run twice at once.
+
+Launchers: :func:`run_local` (a pool of worker threads, each driving one job process at a time) and
+:func:`run_ray` (the same jobs as Ray tasks on an existing cluster, or a local one; ``pear[ray]``).
+Run folders must be on a file system that every Ray node sees.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+from pear.errors import Interrupted, UsageError
+
+MARKER = "sweep_done.json"
+LOG = "sweep.log"
+LOCK = ".sweep.lock"
+METRICS = "metrics.jsonl"
+INTERRUPTED = "sweep interrupted; finished jobs are marked done, rerun the same command to resume"
+
+
+@dataclass(frozen=True)
+class Job:
+    """One unit of work: ``python *args`` in ``cwd``, writing into ``run_dir``."""
+
+    name: str
+    run_dir: str
+    args: tuple[str, ...]
+    spec: dict[str, Any] = field(default_factory=dict, hash=False)
+    resume_args: tuple[str, ...] = ("--resume",)
+    cwd: str = ""
+
+
+@dataclass
+class JobResult:
+    name: str
+    run_dir: str
+    spec: dict[str, Any]
+    status: str  # ran | resumed | skipped | failed | busy
+    rc: int | None = None
+    wall_s: float = 0.0
+    metrics: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def job_state(job: Job) -> str:
+    """``done``, ``partial`` (interrupted) or ``new``; UsageError if the folder belongs to another job."""
+    run = Path(job.run_dir)
+    marker = run / MARKER
+    if marker.exists():
+        recorded = json.loads(marker.read_text()).get("spec")
+        if recorded != job.spec:
+            raise UsageError(f"{run} was made by another job ({recorded}), not {job.spec}; choose another --out")
+        return "done"
+    return "partial" if run.exists() and any(p.name != LOCK for p in run.iterdir()) else "new"
+
+
+def last_metrics(run_dir: str | os.PathLike) -> dict[str, Any]:
+    """The last row of the run folder's ``metrics.jsonl`` ({} if there is none)."""
+    path = Path(run_dir) / METRICS
+    if not path.exists():
+        return {}
+    lines = [line for line in path.read_text().splitlines() if line.strip()]
+    try:
+        return json.loads(lines[-1]) if lines else {}
+    except json.JSONDecodeError:
+        return {}
+
+
+_LIVE: set[subprocess.Popen] = set()
+_LIVE_LOCK = threading.Lock()
+
+
+def run_job(job: Job) -> JobResult:
+    """Run one job to completion unless it is done or busy; write the marker when it exits 0."""
+    state = job_state(job)
+    if state == "done":
+        return JobResult(job.name, job.run_dir, job.spec, "skipped", 0, metrics=last_metrics(job.run_dir))
+    run = Path(job.run_dir)
+    run.mkdir(parents=True, exist_ok=True)
+    with open(run / LOCK, "w") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return JobResult(job.name, job.run_dir, job.spec, "busy")
+        if job_state(job) == "done":  # finished by another sweep while we waited for the lock
+            return JobResult(job.name, job.run_dir, job.spec, "skipped", 0, metrics=last_metrics(job.run_dir))
+        resumed = state == "partial"
+        argv = [sys.executable, *job.args, *(job.resume_args if resumed else ())]
+        t0 = time.perf_counter()
+        with open(run / LOG, "ab") as log:
+            log.write(f"\n$ {' '.join(argv)}\n".encode())
+            log.flush()
+            proc = subprocess.Popen(argv, cwd=job.cwd or None, stdout=log, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, pass_fds=(lock.fileno(),))
+            with _LIVE_LOCK:
+                _LIVE.add(proc)
+            try:
+                rc = proc.wait()
+            except BaseException:  # interrupted (a cancelled Ray task gets KeyboardInterrupt): stop the job
+                proc.terminate()
+                proc.wait()
+                raise
+            finally:
+                with _LIVE_LOCK:
+                    _LIVE.discard(proc)
+        wall = time.perf_counter() - t0
+        if rc == 0:
+            tmp = run / f".{MARKER}.tmp"
+            tmp.write_text(json.dumps({"spec": job.spec, "args": list(job.args), "wall_s": wall,
+                                       "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}, indent=1))
+            os.replace(tmp, run / MARKER)
+    status = ("resumed" if resumed else "ran") if rc == 0 else "failed"
+    return JobResult(job.name, job.run_dir, job.spec, status, rc, wall, last_metrics(job.run_dir))
+
+
+def _stop_live() -> None:
+    """Terminate the job processes this process started (on Ctrl-C / SIGTERM)."""
+    with _LIVE_LOCK:
+        procs = list(_LIVE)
+    for p in procs:
+        p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
+Callback = Callable[[JobResult], None]
+
+
+def run_local(jobs: Sequence[Job], workers: int, on_result: Callback | None = None) -> list[JobResult]:
+    """Run jobs on ``workers`` parallel job processes; results in the order of ``jobs``."""
+    results: dict[str, JobResult] = {}
+    pool = ThreadPoolExecutor(max_workers=max(1, workers))
+    futures = {pool.submit(run_job, j): j for j in jobs}
+    try:
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            for f in done:
+                r = f.result()
+                results[r.name] = r
+                if on_result:
+                    on_result(r)
+    except KeyboardInterrupt:
+        pool.shutdown(wait=False, cancel_futures=True)
+        _stop_live()
+        raise Interrupted(INTERRUPTED) from None
+    pool.shutdown()
+    return [results[j.name] for j in jobs]
+
+
+def run_ray(jobs: Sequence[Job], address: str | None, workers: int | None,
+            on_result: Callback | None = None) -> list[JobResult]:
+    """Run jobs as Ray tasks (one CPU each), at most ``workers`` at a time.
+
+    ``address`` (or ``RAY_ADDRESS``) names an existing cluster; with neither, a local Ray instance is
+    started for the sweep and shut down after it.
+    """
+    try:
+        import ray
+    except ImportError:
+        raise UsageError("the ray launcher needs Ray: pip install 'pear-hrl[ray]'") from None
+    if address or os.environ.get("RAY_ADDRESS"):
+        ray.init(address=address, log_to_driver=False)
+    else:
+        ray.init(num_cpus=workers or os.cpu_count(), include_dashboard=False, log_to_driver=False)
+    task = ray.remote(num_cpus=1, max_retries=0)(run_job)
+    results: dict[str, JobResult] = {}
+    queue = list(jobs)
+    limit = workers or len(queue) or 1
+    running: dict[Any, Job] = {}
+    try:
+        while queue or running:
+            while queue and len(running) < limit:
+                job = queue.pop(0)
+                running[task.remote(job)] = job
+            done, _ = ray.wait(list(running), num_returns=1, timeout=0.5)
+            for ref in done:
+                running.pop(ref)
+                r = ray.get(ref)
+                results[r.name] = r
+                if on_result:
+                    on_result(r)
+    except KeyboardInterrupt:
+        for ref in running:
+            ray.cancel(ref)  # not force: the task's KeyboardInterrupt stops its job process
+        raise Interrupted(INTERRUPTED) from None
+    finally:
+        ray.shutdown()
+    return [results[j.name] for j in jobs]
+
+
+def train_jobs(envs: Iterable[str], algos: Iterable[str], seeds: Iterable[int], root: str | os.PathLike, *,
+               preset: str = "cpu", steps: int | None = None, demos: str | None = None,
+               sets: Sequence[str] = ()) -> list[Job]:
+    """The grid envs x algos x seeds as ``pear train`` jobs, one run folder each under ``root``.
+
+    ``demos`` may contain ``{env}`` (e.g. ``data/{env}_demos.h5``); relative paths are taken from the
+    current folder, which is also the jobs' working folder.
+    """
+    root = Path(root).resolve()
+    cwd = str(Path.cwd())
+    jobs = []
+    for env in envs:
+        for algo in algos:
+            for seed in seeds:
+                name = f"{_safe(env)}-{algo}-s{seed}"
+                run_dir = root / name
+                spec: dict[str, Any] = {"env": env, "algo": algo, "seed": seed, "preset": preset, "steps": steps,
+                                        "demos": demos.format(env=env) if demos else None, "sets": list(sets)}
+                args = ["-m", "pear_cli", "train", "--algo", algo, "--env", env, "--seed", str(seed),
+                        "--preset", preset, "--out", str(run_dir)]
+                if steps is not None:
+                    args += ["--steps", str(steps)]
+                if spec["demos"]:
+                    args += ["--demos", spec["demos"]]
+                for s in sets:
+                    args += ["--set", s]
+                jobs.append(Job(name, str(run_dir), tuple(args), spec, ("--resume",), cwd))
+    if len({j.name for j in jobs}) != len(jobs):
+        raise UsageError("the grid has duplicate entries (repeated env, algo or seed)")
+    return jobs
+
+
+def _safe(name: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "._" else "_" for ch in name)
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0,1,2"`` or ``"0-4"`` (inclusive) or a mix, e.g. ``"0-2,7"``."""
+    seeds: list[int] = []
+    try:
+        for part in filter(None, (p.strip() for p in text.split(","))):
+            lo, sep, hi = part.partition("-")
+            seeds.extend(range(int(lo), int(hi) + 1) if sep and lo else [int(part)])
+    except ValueError:
+        raise UsageError(f"--seeds expects integers like 0,1,2 or 0-4, got {text!r}") from None
+    if not seeds:
+        raise UsageError("--seeds is empty")
+    return seeds
