@@ -95,8 +95,7 @@ _LIVE_LOCK = threading.Lock()
 
 def run_job(job: Job) -> JobResult:
     """Run one job to completion unless it is done or busy; write the marker when it exits 0."""
-    state = job_state(job)
-    if state == "done":
+    if job_state(job) == "done":
         return JobResult(job.name, job.run_dir, job.spec, "skipped", 0, metrics=last_metrics(job.run_dir))
     run = Path(job.run_dir)
     run.mkdir(parents=True, exist_ok=True)
@@ -105,7 +104,8 @@ def run_job(job: Job) -> JobResult:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             return JobResult(job.name, job.run_dir, job.spec, "busy")
-        if job_state(job) == "done":  # finished by another sweep while we waited for the lock
+        state = job_state(job)  # again under the lock: another sweep may have finished it meanwhile
+        if state == "done":
             return JobResult(job.name, job.run_dir, job.spec, "skipped", 0, metrics=last_metrics(job.run_dir))
         resumed = state == "partial"
         argv = [sys.executable, *job.args, *(job.resume_args if resumed else ())]
