@@ -87,7 +87,6 @@ class KitchenEnv(PearGoalEnv):
         assets = _asset_dir()
         model = mujoco.MjModel.from_xml_path(os.path.join(assets, "kitchen_assets", "kitchen_env_model.xml"))
         self._pos_bound, self._vel_bound = _robot_bounds(assets)
-        self._dt = model.opt.timestep * self.n_substeps
         return model, mujoco.MjData(model)
 
     # ------------------------------------------------------------ configurations
@@ -110,7 +109,7 @@ class KitchenEnv(PearGoalEnv):
     # ---------------------------------------------------------------- acting
     def _set_action(self, action: np.ndarray) -> None:
         velocity = np.clip(MAX_JOINT_SPEED * action, self._vel_bound[:, 0], self._vel_bound[:, 1])
-        target = self.data.qpos[:N_ROBOT] + velocity * self._dt
+        target = self.data.qpos[:N_ROBOT] + velocity * self.dt
         self.data.ctrl[:] = np.clip(target, self._pos_bound[:, 0], self._pos_bound[:, 1])
 
     # ------------------------------------------------------------ observations
@@ -134,11 +133,6 @@ class KitchenEnv(PearGoalEnv):
         return self.goal_distance(achieved, desired) < BONUS_THRESH
 
     # ------------------------------------------- privileged facts for the expert
-    @property
-    def dt(self) -> float:
-        """Seconds per env step."""
-        return self._dt
-
     def robot_qpos(self) -> np.ndarray:
         """The 9 robot joint positions (7 arm, 2 fingers)."""
         return self.data.qpos[:N_ROBOT].copy()
@@ -154,7 +148,7 @@ class KitchenEnv(PearGoalEnv):
         that adds this to its action does not sag under gravity.
         """
         offset = self.data.qfrc_bias[:N_ROBOT] / self.model.actuator_gainprm[:N_ROBOT, 0]
-        return offset / (MAX_JOINT_SPEED * self._dt)
+        return offset / (MAX_JOINT_SPEED * self.dt)
 
     def joint_value(self, name: str) -> float:
         """Position of a 1-dof joint (e.g. "microwave", "knob_Joint_2")."""

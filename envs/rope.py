@@ -293,6 +293,7 @@ class RopeEnv(PearGoalEnv):
 
     # ---------------------------------------------------------------- render
     def _camera(self) -> dict[str, Any]:
+        """Steep view from the front: the whole poke workspace, goal links drawn as red spheres."""
         return {"lookat": np.array([0.0, 0.0, 0.0]), "distance": 1.1, "azimuth": 90.0, "elevation": -75.0}
 
     def _goal_markers(self) -> list[np.ndarray]:
