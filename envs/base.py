@@ -138,11 +138,6 @@ class PearGoalEnv(gym.Env):
         return float(self.model.opt.timestep) * self.n_substeps
 
     @property
-    def dt(self) -> float:
-        """Simulated seconds per env step (MuJoCo timestep x n_substeps); 1 / dt is the control rate."""
-        return float(self.model.opt.timestep) * self.n_substeps
-
-    @property
     def configuration(self) -> tuple[str, int]:
         """(split, index) of the configuration of the current episode."""
         return self._split, self._index

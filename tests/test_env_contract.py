@@ -104,7 +104,8 @@ def test_pickle_round_trip(env):
     clone.close()
 
 
-def test_blow_up_marks_the_episode_unstable_until_reset(env):
+def test_blow_up_marks_the_episode_unstable_until_reset(env, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working folder
     env.reset(seed=6)
     env.data.qvel[:] = np.nan
     _, _, _, _, info = env.step(env.action_space.sample())
