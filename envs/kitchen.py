@@ -22,7 +22,6 @@ Configurations: the initial robot joint positions, FrankaKitchen-v1's start pose
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import xml.etree.ElementTree as ET
 from typing import Any, ClassVar
@@ -31,6 +30,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from pear.envs.assets import robotics_assets
 from pear.envs.base import PearGoalEnv
 
 N_ROBOT = 9
@@ -53,10 +53,7 @@ MAX_JOINT_SPEED = 2.0  # |action| = 1 -> 2 rad/s (FrankaKitchen-v1's act_rng)
 
 
 def _asset_dir() -> str:
-    spec = importlib.util.find_spec("gymnasium_robotics")
-    if spec is None or not spec.submodule_search_locations:
-        raise ImportError("the kitchen env needs gymnasium-robotics (its kitchen scene is loaded from the package)")
-    return os.path.join(list(spec.submodule_search_locations)[0], "envs", "assets", "kitchen_franka")
+    return str(robotics_assets() / "kitchen_franka")
 
 
 def _robot_bounds(asset_dir: str) -> tuple[np.ndarray, np.ndarray]:
