@@ -43,6 +43,7 @@ class TrainConfig:
     alpha: float = _f(0.05, "entropy temperature (fixed unless autotune)")
     autotune: bool = _f(False, "tune the temperature")
     rl_scale: float = _f(1.0, "weight of the RL actor loss (authors' code: 0.001)")
+    q_normalize: bool = _f(False, "divide the RL actor loss by mean |Q| so its weight against psi * IL stays fixed")
     action_l2: float = _f(0.0, "action penalty weight on the actor (authors' code: 0.001)")
     clip_target: bool = _f(True, "clip TD targets to [-1/(1-gamma), 0]")
     bf16: bool = _f(False, "bf16 autocast for the networks")
@@ -80,7 +81,7 @@ class TrainConfig:
     def sac_config(self) -> SACConfig:
         return SACConfig(hidden=tuple(self.hidden), lr=self.lr, gamma=self.gamma, tau=self.tau, alpha=self.alpha,
                          autotune=self.autotune, clip_target=self.clip_target,
-                         rl_scale=0.0 if self.bc_only else self.rl_scale, action_l2=self.action_l2, bf16=self.bf16)
+                         rl_scale=0.0 if self.bc_only else self.rl_scale, q_normalize=self.q_normalize, action_l2=self.action_l2, bf16=self.bf16)
 
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self), indent=2)
@@ -127,11 +128,19 @@ PRESETS: dict[str, dict[str, Any]] = {
               "alpha": 0.05, "lr": 1e-3, "buffer_size": 1_000_000, "updates_per_episode": 10, "rl_scale": 0.001,
               "action_l2": 0.001, "relabel_window": -1},
     # small networks that learn within minutes on 2 CPU cores
-    "cpu": {"hidden": (256, 256), "batch_size": 256, "gamma": 0.98, "tau": 0.05, "rl_scale": 0.001},
+    # rl_scale 0.001 as the authors' code, with the RL actor loss divided by mean |Q| (q_normalize) and psi
+    # ten times the paper's (CPU_PSI_FACTOR), so imitation keeps its weight while Q grows (see results/README.md)
+    "cpu": {"hidden": (256, 256), "batch_size": 256, "gamma": 0.98, "tau": 0.05, "rl_scale": 0.001,
+            "q_normalize": True, "updates_per_episode": 20},
 }
 
-#: per-environment overrides of the cpu preset (on top of the paper's per-env values)
-CPU_ENV: dict[str, dict[str, Any]] = {}
+CPU_PSI_FACTOR = 10.0
+
+#: per-environment overrides of the cpu preset (on top of the paper's per-env values): runs under 30 min
+CPU_ENV: dict[str, dict[str, Any]] = {
+    "pick": {"steps": 50_000, "eval_every": 5_000},
+    "maze": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10},
+}
 
 
 def resolve(algo: str, env: str, preset: str = "cpu", overrides: dict[str, Any] | None = None) -> TrainConfig:
@@ -146,6 +155,7 @@ def resolve(algo: str, env: str, preset: str = "cpu", overrides: dict[str, Any] 
     values.update({k: v for k, v in PAPER_ENV.get(env, {}).items() if not (k == "repopulate_every" and
                                                                           ALGOS[algo].get(k) == 0)})
     if preset == "cpu":
+        values["psi"] = values.get("psi", TrainConfig.psi) * CPU_PSI_FACTOR
         values.update(CPU_ENV.get(env, {}))
     values.update(overrides or {})
     return TrainConfig.from_dict(coerce(values))

@@ -43,11 +43,15 @@ class BCTerm(LossTerm):
 
 
 class GAILTerm(LossTerm):
-    """LSGAN discriminator on (state, action) of expert rows vs the policy's action on the same states."""
+    """LSGAN discriminator on (state, action) of expert rows vs the policy's action on the same states.
 
-    def __init__(self, x_dim: int, act_dim: int, hidden: tuple[int, ...], psi: float, lr: float) -> None:
+    ``deterministic``: the policy's action is its mean tanh(mu) (default), else a reparameterised sample
+    (whose noise can hide the mean's error from the discriminator)."""
+
+    def __init__(self, x_dim: int, act_dim: int, hidden: tuple[int, ...], psi: float, lr: float,
+                 deterministic: bool = True) -> None:
         super().__init__()
-        self.psi = psi
+        self.psi, self.deterministic = psi, deterministic
         self.disc = mlp(x_dim + act_dim, hidden, 1)
         self.optimizer = torch.optim.Adam(self.disc.parameters(), lr=lr)
 
@@ -55,7 +59,8 @@ class GAILTerm(LossTerm):
         rows = _expert_rows(ctx)
         if not bool(rows.any()):
             return torch.zeros(()), {}
-        x, a_e, a_pi = ctx.batch["x"][rows], ctx.batch["a"][rows], ctx.pi[rows]
+        a_pi = (ctx.pi_mean if self.deterministic else ctx.pi)[rows]
+        x, a_e = ctx.batch["x"][rows], ctx.batch["a"][rows]
         d = self.disc(torch.cat([torch.cat([x, a_e], -1), torch.cat([x, a_pi.detach()], -1)])).float().squeeze(-1)
         d_e, d_pi = d.chunk(2)
         loss_d = 0.5 * (d_e - 1.0).square().mean() + 0.5 * d_pi.square().mean()

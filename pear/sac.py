@@ -34,6 +34,8 @@ class SACConfig:
     target_entropy: float | None = field(default=None, metadata={"help": "tuning target; None = -action_dim"})
     clip_target: bool = field(default=True, metadata={"help": "clip TD targets to [-1/(1-gamma), 0] (sparse -1/0 rewards)"})
     rl_scale: float = field(default=1.0, metadata={"help": "weight of the RL actor loss (authors: 0.001 with psi 0.005)"})
+    q_normalize: bool = field(default=False, metadata={"help": "divide the RL actor loss by mean |Q| (TD3+BC style), so "
+                                                           "its weight against the IL terms stays fixed as Q grows"})
     action_l2: float = field(default=0.0, metadata={"help": "weight of the mean squared action penalty on the actor"})
     bf16: bool = field(default=False, metadata={"help": "bf16 autocast for forward passes (CPU AMX/AVX512-BF16)"})
 
@@ -170,7 +172,10 @@ class SAC(nn.Module):
         return (q - y).square().mean(1).sum()
 
     def actor_loss(self, logp: torch.Tensor, q_pi: torch.Tensor, pi: torch.Tensor) -> torch.Tensor:
-        loss = self.cfg.rl_scale * (self.alpha * logp - q_pi).mean()
+        scale = self.cfg.rl_scale
+        if self.cfg.q_normalize:
+            scale = scale / q_pi.detach().abs().mean().clamp_min(1.0)
+        loss = scale * (self.alpha * logp - q_pi).mean()
         if self.cfg.action_l2:
             loss = loss + self.cfg.action_l2 * pi.square().mean()
         return loss
