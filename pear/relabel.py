@@ -11,7 +11,8 @@ Switches of SPEC §4 and where they live:
 - window cap: ``max_window`` (authors' code: c candidates, i.e. c+1 states per segment; paper: none);
 - normalisation: ``normalize=True`` maps the scores of one call to [0, 100] by (Q - min) / (max - min) * 100
   (the appendix writes "/max", which for Q <= 0 would make every score <= 0; we read it as the range).
-  When all scores of a call are equal there is nothing to rank and every candidate counts as reachable.
+  When all scores of a call are equal (to within ``SPAN_TOL``, relative) there is nothing to rank and every
+  candidate counts as reachable.
   With normalised scores, ``q_thresh = 0`` can never fire (the minimum maps to 0, and 0 < 0 is false),
   so the paper's Q_thresh = 0 turns adaptive relabeling into a fixed window of ``max_window`` (or a single
   segment without a cap); ``normalize=False`` compares raw critic values with ``q_thresh`` instead;
@@ -31,6 +32,8 @@ from pear.errors import UsageError
 Score = Callable[[int, np.ndarray], np.ndarray]
 ManyScore = Callable[[list[tuple[int, int, np.ndarray]]], list[np.ndarray]]
 CHOICES = ("last_reachable", "first_failing")
+#: relative score range below which all candidates of a call count as equal (and reachable)
+SPAN_TOL = 1e-5
 
 
 def _check(length: int, choose: str, max_window: int | None) -> None:
@@ -56,7 +59,9 @@ def _selection(length: int, q_thresh: float, normalize: bool, choose: str,
             raise UsageError(f"score returned {values.shape[0]} values for {candidates.shape[0]} candidates")
         if normalize:
             lo, span = values.min(), values.max() - values.min()
-            values = (values - lo) / span * 100.0 if span > 0 else np.full_like(values, 100.0)
+            # spans at float-rounding level (e.g. identical idle states at a demo's end) carry no ranking
+            flat = span <= SPAN_TOL * (1.0 + np.abs(values).max())
+            values = np.full_like(values, 100.0) if flat else (values - lo) / span * 100.0
         failing = np.flatnonzero(values < q_thresh)
         if failing.size == 0:
             sub = int(candidates[-1])
