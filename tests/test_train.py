@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import h5py
@@ -73,15 +78,19 @@ def test_resume_after_interruption_equals_uninterrupted(algo, demos, tmp_path):
     assert _strip(t.run()) == _strip(full)
 
 
-def test_cli_train_eval_relabel(demos, tmp_path):
+def _sets(over: dict) -> list[str]:
+    return [f"--set={k}={','.join(map(str, v)) if isinstance(v, tuple) else v}" for k, v in over.items()]
+
+
+@pytest.mark.parametrize("algo", ["pear-bc", "pear-irl"])
+def test_cli_train_eval_relabel(algo, demos, tmp_path):
     run = tmp_path / "run"
-    sets = [f"--set={k}={','.join(map(str, v)) if isinstance(v, tuple) else v}" for k, v in SMALL.items()]
-    argv = ["train", "--algo", "pear-bc", "--env", ENV, "--demos", str(demos), "--out", str(run), "--json", *sets]
+    argv = ["train", "--algo", algo, "--env", ENV, "--demos", str(demos), "--out", str(run), "--json", *_sets(SMALL)]
     assert cli(argv) == 0
     rows = [json.loads(line) for line in (run / METRICS).read_text().splitlines()]
     assert rows[-1]["env_steps"] == 300
     cfg = json.loads((run / "config.json").read_text())
-    assert cfg["algo"] == "pear-bc" and cfg["hidden"] == [32, 32]
+    assert cfg["algo"] == algo and cfg["hidden"] == [32, 32]
     # a second train into the same folder needs --resume; with it, the finished run has nothing to do
     assert cli(argv) == 2
     assert cli(argv + ["--resume"]) == 0
@@ -97,6 +106,29 @@ def test_cli_train_eval_relabel(demos, tmp_path):
         assert subs[-1] == len(g["states"]) and (np.diff(subs) > 0).all()
         assert len(g["score_offsets"]) == len(g["score_init"]) + 1 == len(subs) + 1
         np.testing.assert_array_equal(g["score_init"][1:], subs[:-1])
+
+
+def test_resume_after_kill_9_equals_uninterrupted(demos, tmp_path):
+    """A real `pear train` process killed with SIGKILL after its second checkpoint, then --resume."""
+    over = {**SMALL, "steps": 600, "updates_per_episode": 40}
+    full = Trainer(_cfg("pear-bc", demos, **over), tmp_path / "full").run()
+    run = tmp_path / "killed"
+    argv = [sys.executable, "-m", "pear_cli", "train", "--algo", "pear-bc", "--env", ENV, "--demos", str(demos),
+            "--out", str(run), "--json", *_sets(over)]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent), "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        metrics = run / METRICS
+        if metrics.exists() and len(metrics.read_text().splitlines()) >= 2:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run finished before it could be killed"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert cli(argv[3:] + ["--resume"]) == 0
+    resumed = [json.loads(line) for line in (run / METRICS).read_text().splitlines()]
+    assert _strip(resumed) == _strip(full)
 
 
 def test_checkpoint_load_reproduces_policy(demos, tmp_path):
