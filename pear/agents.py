@@ -68,7 +68,7 @@ class Level:
         self.norm = Normalizer(x_dim)
         self.sac = SAC(x_dim, act_dim, sac_cfg)
         self.terms = make_terms(cfg.il, cfg.psi, x_dim, act_dim, q_filter=cfg.bc_qfilter,
-                                disc_hidden=tuple(cfg.hidden), disc_lr=cfg.disc_lr,
+                                disc_hidden=tuple(cfg.hidden), disc_lr=cfg.disc_lr, disc_gp=cfg.disc_gp,
                                 margin_weight=cfg.margin_weight if margin else None)
         self.buffer = HERBuffer(capacity, obs_dim, goal_dim, act_dim, reward_fn, cfg.her_k)
         self.expert: TransitionSet | None = None

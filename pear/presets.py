@@ -58,6 +58,7 @@ class TrainConfig:
     psi: float = _f(0.005, "IL weight psi")
     bc_qfilter: bool = _f(False, "Q-filter the BC term (authors' code)")
     disc_lr: float = _f(1e-3, "discriminator learning rate")
+    disc_gp: float = _f(0.0, "gradient penalty weight on the discriminators (0 = off)")
     bc_only: bool = _f(False, "no RL: actors trained by the BC term alone (bc, hbc baselines)")
     # --- relabeling
     relabel: str = _f("adaptive", "subgoal supervision: adaptive, fixed, none")

@@ -46,12 +46,12 @@ class GAILTerm(LossTerm):
     """LSGAN discriminator on (state, action) of expert rows vs the policy's action on the same states.
 
     ``deterministic``: the policy's action is its mean tanh(mu) (default), else a reparameterised sample
-    (whose noise can hide the mean's error from the discriminator)."""
+    (whose noise can hide the mean's error from the discriminator); ``gp``: weight of a gradient penalty."""
 
     def __init__(self, x_dim: int, act_dim: int, hidden: tuple[int, ...], psi: float, lr: float,
-                 deterministic: bool = True) -> None:
+                 deterministic: bool = True, gp: float = 0.0) -> None:
         super().__init__()
-        self.psi, self.deterministic = psi, deterministic
+        self.psi, self.deterministic, self.gp = psi, deterministic, gp
         self.disc = mlp(x_dim + act_dim, hidden, 1)
         self.optimizer = torch.optim.Adam(self.disc.parameters(), lr=lr)
 
@@ -64,6 +64,11 @@ class GAILTerm(LossTerm):
         d = self.disc(torch.cat([torch.cat([x, a_e], -1), torch.cat([x, a_pi.detach()], -1)])).float().squeeze(-1)
         d_e, d_pi = d.chunk(2)
         loss_d = 0.5 * (d_e - 1.0).square().mean() + 0.5 * d_pi.square().mean()
+        if self.gp:  # zero-centred gradient penalty on interpolated actions keeps D smooth (as DAC)
+            eps = torch.rand(len(x), 1)
+            a_mix = (eps * a_e + (1 - eps) * a_pi.detach()).requires_grad_()
+            grad, = torch.autograd.grad(self.disc(torch.cat([x, a_mix], -1)).sum(), a_mix, create_graph=True)
+            loss_d = loss_d + self.gp * grad.square().sum(-1).mean()
         frozen = {k: v.detach() for k, v in self.disc.named_parameters()}
         d_gen = functional_call(self.disc, frozen, (torch.cat([x, a_pi], -1),)).float().squeeze(-1)
         loss_g = 0.5 * (d_gen - 1.0).square().mean()
@@ -90,13 +95,13 @@ class MarginTerm(LossTerm):
 
 
 def make_terms(il: str, psi: float, x_dim: int, act_dim: int, *, q_filter: bool, disc_hidden: tuple[int, ...],
-               disc_lr: float, margin_weight: float | None) -> nn.ModuleList:
+               disc_lr: float, margin_weight: float | None, disc_gp: float = 0.0) -> nn.ModuleList:
     """The loss terms of one level: the IL term of ``il`` ("none", "bc", "irl") and optionally the margin."""
     terms: list[LossTerm] = []
     if il == "bc":
         terms.append(BCTerm(psi, q_filter))
     elif il == "irl":
-        terms.append(GAILTerm(x_dim, act_dim, disc_hidden, psi, disc_lr))
+        terms.append(GAILTerm(x_dim, act_dim, disc_hidden, psi, disc_lr, gp=disc_gp))
     elif il != "none":
         raise ValueError(f"unknown il {il!r}")
     if margin_weight is not None:

@@ -147,7 +147,8 @@ class Trainer:
             state = torch.load(path, weights_only=False)
         except Exception as exc:  # a torn or foreign file: the atomic writer never leaves one
             raise DataError(f"cannot read checkpoint {path}: {exc}") from exc
-        if state["config"] != json.loads(self.cfg.to_json()):
+        # fields added since the run started take their defaults
+        if json.loads(TrainConfig.from_dict(state["config"]).to_json()) != json.loads(self.cfg.to_json()):
             raise UsageError(f"{self.out} was started with another config; use a new --out or the same options")
         self.load_state_dict(state)
         return True
