@@ -140,7 +140,11 @@ CPU_PSI_FACTOR = 10.0
 #: per-environment overrides of the cpu preset (on top of the paper's per-env values): runs under 30 min
 CPU_ENV: dict[str, dict[str, Any]] = {
     "pick": {"steps": 50_000, "eval_every": 5_000},
-    "maze": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10},
+    # raw-Q threshold "reachable within c steps": Q >= -(1 - gamma^c) / (1 - gamma) = -13.1 for gamma 0.98, c 15.
+    # The paper's normalised threshold 10 cut the demos' idle tails (the expert waits at the goal, where all
+    # scores are ~0 and normalising magnifies their noise) into 1-step segments: 85% of D_g, a stalling pi_H.
+    "maze": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10,
+             "relabel_normalize": False, "q_thresh": -13.0},
 }
 
 
