@@ -149,17 +149,16 @@ class _Rollout:
 
 
 class _AgentBase:
-    """Shared parts of both agents: seeding, update loop, checkpoints, demo bookkeeping."""
+    """Shared parts of both agents: the update loop and checkpoints."""
 
     levels: list[Level]
 
     def __init__(self, cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator) -> None:
         self.cfg, self.spec, self.demos, self.rng = cfg, spec, list(demos), rng
-        self.nonstationarity: list[float] = []
         self.relabel_seconds = 0.0
 
     def update(self, n: int) -> dict[str, float]:
-        """n gradient steps per level (low level first, as Algorithm 2); mean of the logged losses."""
+        """n gradient steps of every level (in ``levels`` order); mean of the logged losses per level."""
         sums: dict[str, float] = {}
         for _ in range(n):
             for name, level in zip(self.level_names, self.levels):
