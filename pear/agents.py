@@ -131,19 +131,22 @@ class _Rollout:
         self.goal: list[np.ndarray] = []
         self.act: list[np.ndarray] = []
         self.term: list[bool] = []
+        self.bonus: list[float] = []
 
     def start(self, obs: np.ndarray, ag: np.ndarray) -> None:
         self.__init__()
         self.obs.append(obs); self.ag.append(ag)
 
-    def step(self, goal: np.ndarray, act: np.ndarray, next_obs: np.ndarray, next_ag: np.ndarray, term: bool) -> None:
+    def step(self, goal: np.ndarray, act: np.ndarray, next_obs: np.ndarray, next_ag: np.ndarray, term: bool,
+             bonus: float = 0.0) -> None:
         self.goal.append(goal); self.act.append(act); self.obs.append(next_obs); self.ag.append(next_ag)
-        self.term.append(term)
+        self.term.append(term); self.bonus.append(bonus)
 
     def flush(self, level: Level) -> None:
         if self.act:
             obs, goal = np.asarray(self.obs), np.asarray(self.goal)
-            level.buffer.add_episode(obs, np.asarray(self.ag), goal, np.asarray(self.act), np.asarray(self.term))
+            level.buffer.add_episode(obs, np.asarray(self.ag), goal, np.asarray(self.act), np.asarray(self.term),
+                                     np.asarray(self.bonus, np.float32))
             level.observe_inputs(obs[:-1], goal)
         self.start(self.obs[-1], self.ag[-1])
 
@@ -290,8 +293,10 @@ class HierarchicalAgent(_AgentBase):
         if self.t % self.spec.c == 0 or terminated or truncated:
             self.history.append((self.subgoal.copy(), next_obs["achieved_goal"].copy()))
             if learn:
+                # hier-neg: a penalty for the high level when the low level missed the subgoal
+                missed = self.spec.reward_fn(next_obs["achieved_goal"][None], self.subgoal[None])[0] < 0
                 self.hl_roll.step(obs["desired_goal"], self.subgoal_unit, next_obs["observation"],
-                                  next_obs["achieved_goal"], terminated)
+                                  next_obs["achieved_goal"], terminated, -self.cfg.miss_penalty * float(missed))
                 self.ll_roll.flush(self.low)
 
     def end_episode(self, learn: bool = True) -> None:

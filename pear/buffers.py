@@ -25,6 +25,8 @@ class HERBuffer:
     sampled goals with an achieved goal of a later state of the same episode ("future", HER).
     """
 
+    _ARRAYS = ("obs", "ag", "goal", "act", "terminal", "bonus", "valid", "ep_id", "ep_last")
+
     def __init__(self, capacity: int, obs_dim: int, goal_dim: int, act_dim: int, reward_fn: RewardFn,
                  her_k: int = 4) -> None:
         self.capacity, self.reward_fn, self.her_k = capacity, reward_fn, her_k
@@ -33,6 +35,7 @@ class HERBuffer:
         self.goal = np.zeros((capacity, goal_dim), np.float32)
         self.act = np.zeros((capacity, act_dim), np.float32)
         self.terminal = np.zeros(capacity, bool)
+        self.bonus = np.zeros(capacity, np.float32)
         self.valid = np.zeros(capacity, bool)
         self.ep_id = np.full(capacity, -1, np.int64)
         self.ep_last = np.zeros(capacity, np.int64)
@@ -43,8 +46,9 @@ class HERBuffer:
         return int(self.valid[: self.size].sum())
 
     def add_episode(self, obs: np.ndarray, ag: np.ndarray, goal: np.ndarray, act: np.ndarray,
-                    terminal: np.ndarray) -> None:
-        """obs, ag: (T+1, .) states s_0..s_T; goal, act, terminal: (T, .) per transition."""
+                    terminal: np.ndarray, bonus: np.ndarray | None = None) -> None:
+        """obs, ag: (T+1, .) states s_0..s_T; goal, act, terminal: (T, .) per transition; ``bonus`` (T,)
+        is added to the recomputed reward whatever the goal (e.g. hier-neg's penalty for a missed subgoal)."""
         n = len(act)
         if n + 1 > self.capacity:
             raise ValueError(f"episode of {n} steps does not fit a buffer of {self.capacity} rows")
@@ -53,6 +57,9 @@ class HERBuffer:
         s = slice(self.ptr, self.ptr + n + 1)
         self.obs[s], self.ag[s] = obs, ag
         self.goal[s][:n], self.act[s][:n], self.terminal[s][:n] = goal, act, terminal
+        self.bonus[s] = 0.0
+        if bonus is not None:
+            self.bonus[s][:n] = bonus
         self.valid[s] = True
         self.valid[self.ptr + n] = False
         self.ep_id[s] = self.episodes
@@ -77,20 +84,20 @@ class HERBuffer:
         nxt = idx + 1
         return {
             "obs": self.obs[idx], "goal": goal, "act": self.act[idx], "next_obs": self.obs[nxt],
-            "r": np.asarray(self.reward_fn(self.ag[nxt], goal), np.float32),
+            "r": np.asarray(self.reward_fn(self.ag[nxt], goal), np.float32) + self.bonus[idx],
             "mask": (~self.terminal[idx]).astype(np.float32),
         }
 
     def state_dict(self) -> dict:
-        keys = ("obs", "ag", "goal", "act", "terminal", "valid", "ep_id", "ep_last")
-        out = {k: getattr(self, k)[: self.size].copy() for k in keys}
+        out = {k: getattr(self, k)[: self.size].copy() for k in self._ARRAYS}
         out.update(ptr=self.ptr, size=self.size, episodes=self.episodes, transitions=self.transitions)
         return out
 
     def load_state_dict(self, state: dict) -> None:
         size = int(state["size"])
-        for k in ("obs", "ag", "goal", "act", "terminal", "valid", "ep_id", "ep_last"):
-            getattr(self, k)[:size] = state[k]
+        for k in self._ARRAYS:
+            if k in state:  # checkpoints from before a field existed keep its zeros
+                getattr(self, k)[:size] = state[k]
         self.ptr, self.size = int(state["ptr"]), size
         self.episodes, self.transitions = int(state["episodes"]), int(state["transitions"])
 

@@ -52,6 +52,7 @@ class TrainConfig:
     buffer_size: int = _f(500_000, "online replay capacity (low level; the high level gets buffer_size // c)")
     her_k: int = _f(4, "HER future relabeling ratio k (0 = off)")
     updates_per_episode: int = _f(10, "gradient steps per level after each episode")
+    miss_penalty: float = _f(0.0, "extra negative high-level reward when the low level misses the subgoal (hier-neg)")
     random_eps: float = _f(0.0, "probability of a uniformly random action / subgoal while training")
     # --- imitation
     il: str = _f("irl", "imitation term at both levels: none, bc, irl")
@@ -107,6 +108,7 @@ ALGOS: dict[str, dict[str, Any]] = {
     "pear-rpl": {"levels": 2, "il": "irl", "relabel": "fixed", "repopulate_every": 0, "margin": False},
     "rpl": {"levels": 2, "il": "bc", "relabel": "fixed", "repopulate_every": 0, "margin": False},
     "hier": {"levels": 2, "il": "none", "relabel": "none", "margin": False},
+    "hier-neg": {"levels": 2, "il": "none", "relabel": "none", "margin": False, "miss_penalty": 1.0},
     "hbc": {"levels": 2, "il": "bc", "relabel": "fixed", "repopulate_every": 0, "margin": False, "bc_only": True},
     "flat": {"levels": 1, "il": "none", "relabel": "none", "margin": False},
     "her-bc": {"levels": 1, "il": "bc", "bc_qfilter": True, "relabel": "none", "margin": False},

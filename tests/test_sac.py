@@ -190,3 +190,14 @@ def test_bf16_update_runs_and_learns():
         logs = sac.update(b)
     assert math.isfinite(logs["loss_q"])
     assert abs(sac.q_values(b["x"], b["a"]).mean().item() + 1.0) < 0.1
+
+
+def test_buffer_bonus_is_added_whatever_the_goal():
+    """hier-neg's penalty rides on the transition, also when HER replaces the goal."""
+    reward = lambda ag, g: -(np.abs(ag - g)[:, 0] > 0.01).astype(np.float32)
+    buf = HERBuffer(50, 1, 1, 1, reward, her_k=4)
+    s = np.arange(5, dtype=float)[:, None]
+    buf.add_episode(s, s, np.full((4, 1), 9.0), np.zeros((4, 1)), np.zeros(4, bool), bonus=np.array([0, -1, 0, 0]))
+    b = buf.sample(2000, np.random.default_rng(0))
+    base = reward(b["next_obs"], b["goal"])
+    np.testing.assert_array_equal(b["r"] - base, np.where(b["obs"][:, 0] == 1.0, -1.0, 0.0))
