@@ -293,10 +293,11 @@ class HierarchicalAgent(_AgentBase):
         if self.t % self.spec.c == 0 or terminated or truncated:
             self.history.append((self.subgoal.copy(), next_obs["achieved_goal"].copy()))
             if learn:
-                # hier-neg: a penalty for the high level when the low level missed the subgoal
-                missed = self.spec.reward_fn(next_obs["achieved_goal"][None], self.subgoal[None])[0] < 0
+                penalty = 0.0  # hier-neg: the high level pays when the low level missed the subgoal
+                if self.cfg.miss_penalty and self.spec.reward_fn(next_obs["achieved_goal"][None], self.subgoal[None])[0] < 0:
+                    penalty = -self.cfg.miss_penalty
                 self.hl_roll.step(obs["desired_goal"], self.subgoal_unit, next_obs["observation"],
-                                  next_obs["achieved_goal"], terminated, -self.cfg.miss_penalty * float(missed))
+                                  next_obs["achieved_goal"], terminated, penalty)
                 self.ll_roll.flush(self.low)
 
     def end_episode(self, learn: bool = True) -> None:

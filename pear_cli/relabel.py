@@ -42,7 +42,7 @@ def relabel(
              "max_window": agent.window_cap(), "fixed_window": cfg.window or agent.spec.c}
     write_subgoal_file(out, dg, [len(d) for d in agent.demos], recorder, attrs)
     seg = [np.diff(np.concatenate([[0], s])) for s in subgoals]
-    summary = {"out": str(out), "demos": len(subgoals), "rows": len(dg),
+    summary = {"out": str(out), "num_demos": len(subgoals), "rows": len(dg),
                "mean_segment": float(np.mean(np.concatenate(seg))), "subgoals_per_demo": float(np.mean([len(s) for s in subgoals])),
                **attrs}
     if as_json:
