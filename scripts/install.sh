@@ -21,7 +21,10 @@ fi
 .venv/bin/python -c "import torch, mujoco, pear.envs; print('installed: torch', torch.__version__, '| mujoco', mujoco.__version__, '| envs', ', '.join(pear.envs.REGISTRY))"
 
 if [ "$demo" = 1 ]; then
-  .venv/bin/pear collect --env maze --episodes 10 --seed 0 --out data/maze_demo.h5 --overwrite
-  .venv/bin/pear dataset validate data/maze_demo.h5
-  .venv/bin/pear dataset info data/maze_demo.h5
+  # the main job at a small default (about a minute on 2 cores): demos -> PEAR-BC -> held-out evaluation
+  .venv/bin/pear collect --env pick --episodes 20 --seed 0 --out data/quickstart_pick.h5 --overwrite
+  .venv/bin/pear dataset info data/quickstart_pick.h5
+  rm -rf runs/quickstart
+  .venv/bin/pear train --algo pear-bc --env pick --seed 0 --steps 3000 --demos data/quickstart_pick.h5 --out runs/quickstart
+  .venv/bin/pear eval --run runs/quickstart --split test --episodes 20
 fi
