@@ -66,6 +66,15 @@ class _FetchExpert:
                 return _move(p, grasp, -1.0)
         return None
 
+    def _release_and_retreat(self, p: np.ndarray, release_grip: float, retreat_grip: float) -> np.ndarray:
+        """Hold still with the fingers at ``release_grip`` for 3 steps, then rise 6 cm (phase "release" on)."""
+        if self.phase == "release":
+            self.count += 1
+            if self.count <= 2:
+                return _move(p, p, release_grip)
+            self.phase, self.retreat = "retreat", p + np.array([0.0, 0.0, 0.06])
+        return _move(p, self.retreat, retreat_grip)
+
 
 class PickExpert(_FetchExpert):
     """Grasp the block at its centre, carry it to the goal and hold it there."""
@@ -98,14 +107,7 @@ class BinExpert(_FetchExpert):
                 if o[2] < self.carry_z - 0.01:  # lift before moving sideways so the block clears the rim
                     above = np.array([o[0], o[1], self.carry_z])
                 return _move(p, p + (above - o), -1.0)
-        if self.phase == "release":
-            self.count += 1
-            if self.count > 2:
-                self.phase = "retreat"
-                self.retreat = p + np.array([0.0, 0.0, 0.06])
-            else:
-                return _move(p, p, 1.0)
-        return _move(p, self.retreat, 1.0)
+        return self._release_and_retreat(p, release_grip=1.0, retreat_grip=1.0)
 
 
 class HollowExpert(_FetchExpert):
@@ -140,11 +142,4 @@ class HollowExpert(_FetchExpert):
                 self.phase, self.count = "release", 0
             else:
                 return _move(p, p + (self.goal - o), -1.0)
-        if self.phase == "release":
-            self.count += 1
-            if self.count > 2:
-                self.phase = "retreat"
-                self.retreat = p + np.array([0.0, 0.0, 0.06])
-            else:
-                return _move(p, p, self._open_to(self.bar_half + 0.003))
-        return _move(p, self.retreat, 0.0)
+        return self._release_and_retreat(p, release_grip=self._open_to(self.bar_half + 0.003), retreat_grip=0.0)
