@@ -173,3 +173,39 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path) -> dict[str, 
     (out_dir / "summary.md").write_text(markdown_table(rows))
     return {"runs": len(runs), "summary": rows, "figures": [str(f) for f in figures],
             "tables": [str(out_dir / "summary.json"), str(out_dir / "summary.md")]}
+
+
+def subgoal_picture(run_dir: str | Path, out: str | Path, *, split: str = "test", index: int = 0,
+                    width: int = 640, height: int = 480) -> dict[str, Any]:
+    """The paper's Fig. 2 for one checkpoint: the scene of configuration (split, index) at its start, with
+    the goal (red), every subgoal the high level proposed in a deterministic episode (blue) and the point
+    the low level reached c steps later (green). Needs a hierarchical run with 3-d goals (maze, pick, bin,
+    hollow) and an OpenGL backend (MUJOCO_GL=osmesa on a CPU machine)."""
+    import matplotlib.image
+
+    import pear.envs
+    from pear.trainer import load_run, rollout
+
+    trainer, cfg = load_run(run_dir)
+    history = getattr(trainer.agent, "history", None)
+    if history is None:
+        raise UsageError(f"{run_dir}: algo {cfg.algo} has no high level, so there are no subgoals to draw")
+    success, nonstationarity, _ = rollout(trainer.eval_env, trainer.agent, split, index, deterministic=True, learn=False)
+    pairs = list(trainer.agent.history)
+    if pairs and np.shape(pairs[0][0]) != (3,):
+        raise UsageError(f"{run_dir}: subgoals of env {cfg.env} are not 3-d positions; no picture")
+    env = pear.envs.make(cfg.env, render_mode="rgb_array", width=width, height=height)
+    try:
+        env.reset(options={"split": split, "index": index})
+        env.render_markers = ([(sg, (0.1, 0.3, 1.0, 0.9)) for sg, _ in pairs]
+                              + [(reached, (0.1, 0.8, 0.2, 0.9)) for _, reached in pairs])
+        image = env.render()
+    finally:
+        env.close()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    matplotlib.image.imsave(out, image)
+    return {"picture": str(out), "run": str(run_dir), "env": cfg.env, "algo": cfg.algo, "split": split,
+            "index": index, "env_steps": trainer.env_steps, "success": success,
+            "nonstationarity": nonstationarity, "subgoals": [sg.tolist() for sg, _ in pairs],
+            "reached": [r.tolist() for _, r in pairs]}

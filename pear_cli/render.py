@@ -8,7 +8,7 @@ from pathlib import Path
 import typer
 
 from pear.errors import PearError
-from pear_cli.common import err_console
+from pear_cli.common import err_console, offscreen_gl
 
 
 def register(app: typer.Typer) -> None:
@@ -28,9 +28,7 @@ def render(
     Needs an OpenGL backend: on a headless CPU machine `apt-get install libosmesa6` and MUJOCO_GL=osmesa
     (set by default here when no display is present).
     """
-    if "DISPLAY" not in os.environ:
-        os.environ.setdefault("MUJOCO_GL", "osmesa")
-        os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
+    offscreen_gl()
     import matplotlib.image
 
     import pear.envs

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from pear_cli.common import err_console, out_console, print_json
+from pear_cli.common import err_console, offscreen_gl, out_console, print_json
 
 
 def register(app: typer.Typer) -> None:
@@ -16,13 +16,23 @@ def register(app: typer.Typer) -> None:
 def report(
     runs: list[Path] = typer.Argument(..., help="Run folders, or folders containing run folders (searched recursively)."),
     out: Path = typer.Option(Path("results/report"), "--out", "-o", help="Folder for figures and tables."),
+    subgoals: bool = typer.Option(False, "--subgoals", help="Also draw each run's proposed subgoals on a test "
+                                  "scene from its checkpoint (hierarchical runs with 3-d goals; needs OSMesa)."),
+    index: int = typer.Option(0, "--index", help="Test configuration used for --subgoals pictures."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
 ) -> None:
     """Plot test success (mean line, min-max band over seeds) and non-stationarity per env; write
-    summary.json / summary.md with final success mean, range and IQM with a 95% bootstrap CI."""
-    from pear.report import build_report, markdown_table
+    summary.json / summary.md with final success mean, range and IQM with a 95% bootstrap CI; with
+    --subgoals, a picture per run of the subgoals its high level proposes (paper Fig. 2)."""
+    offscreen_gl()
+    from pear.report import build_report, find_runs, markdown_table, subgoal_picture
 
     result = build_report(runs, out)
+    if subgoals:
+        result["subgoal_pictures"] = [
+            subgoal_picture(r.path, Path(out) / f"subgoals_{r.env}_{r.algo}_s{r.seed}.png", index=index)
+            for r in find_runs(runs) if (r.path / "checkpoint.pt").exists()]
+        result["figures"] += [p["picture"] for p in result["subgoal_pictures"]]
     if as_json:
         print_json(result)
         return

@@ -1,6 +1,11 @@
-"""`pear report` over synthetic run folders: aggregation over seeds, IQM, figures, one-line errors."""
+"""`pear report` over synthetic run folders: aggregation over seeds, IQM, figures, one-line errors;
+subgoal pictures from a real (tiny) run."""
 
+import ctypes.util
 import json
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -49,3 +54,24 @@ def test_report_errors(tmp_path, capsys):
     assert run(["report", str(tmp_path / "bad")]) == 3
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 2 and all(line.startswith("error: ") for line in lines)
+
+
+@pytest.mark.skipif(ctypes.util.find_library("OSMesa") is None and "DISPLAY" not in os.environ,
+                    reason="no OpenGL backend: install libosmesa6 (MUJOCO_GL=osmesa) to render on CPU")
+def test_subgoal_picture_from_a_real_checkpoint(tmp_path):
+    demos, run_dir, out = tmp_path / "pick.h5", tmp_path / "runs" / "r", tmp_path / "report"
+    py = [sys.executable, "-m", "pear_cli"]
+    env = dict(os.environ, MUJOCO_GL="osmesa", PYOPENGL_PLATFORM="osmesa")
+    subprocess.run(py + ["collect", "--env", "pick", "-n", "3", "--out", str(demos)], check=True, capture_output=True)
+    subprocess.run(py + ["train", "--algo", "pear-bc", "--env", "pick", "--steps", "200", "--demos", str(demos),
+                         "--out", str(run_dir), "--set", "eval_every=100", "--set", "eval_episodes=2",
+                         "--set", "eval_train_episodes=1", "--set", "final_eval_episodes=2"],
+                   check=True, capture_output=True)
+    proc = subprocess.run(py + ["report", str(run_dir), "--out", str(out), "--subgoals", "--json"], check=True,
+                          capture_output=True, text=True, env=env)
+    (pic,) = json.loads(proc.stdout)["subgoal_pictures"]
+    assert len(pic["subgoals"]) == 7 and all(len(s) == 3 for s in pic["subgoals"])  # 49 steps / c = 7
+    import matplotlib.image
+
+    img = matplotlib.image.imread(pic["picture"])
+    assert img.shape[:2] == (480, 640) and np.std(img[..., :3]) > 0.02
