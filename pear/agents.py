@@ -17,9 +17,10 @@ import torch
 from torch import nn
 
 from pear.buffers import HERBuffer, TransitionSet, mix
+from pear.errors import UsageError
 from pear.normalizer import Normalizer
 from pear.presets import TrainConfig
-from pear.regularizers import MarginTerm, make_terms
+from pear.regularizers import GAILTerm, MarginTerm, make_terms
 from pear.relabel import (DemoArrays, ManyScore, SubgoalData, adaptive_subgoals, adaptive_subgoals_many,
                           build_subgoal_data, fixed_window_subgoals)
 from pear.sac import SAC, SACConfig
@@ -67,9 +68,17 @@ class Level:
         self.cfg = cfg
         self.norm = Normalizer(x_dim)
         self.sac = SAC(x_dim, act_dim, sac_cfg)
+        if cfg.reward_source not in ("env", "discriminator"):
+            raise UsageError(f"unknown reward_source {cfg.reward_source!r}; choose env or discriminator")
+        if cfg.reward_source == "discriminator" and cfg.il != "irl":
+            raise UsageError("reward_source=discriminator needs il=irl (the discriminator gives the reward)")
+        dac = cfg.reward_source == "discriminator"
         self.terms = make_terms(cfg.il, cfg.psi, x_dim, act_dim, q_filter=cfg.bc_qfilter,
                                 disc_hidden=tuple(cfg.hidden), disc_lr=cfg.disc_lr, disc_gp=cfg.disc_gp,
-                                margin_weight=cfg.margin_weight if margin else None)
+                                margin_weight=cfg.margin_weight if margin else None,
+                                disc_negatives="online" if dac else "policy")
+        #: DAC: the discriminator whose reward replaces the env's in every critic batch
+        self.reward_term = next(t for t in self.terms if isinstance(t, GAILTerm)) if dac else None
         self.buffer = HERBuffer(capacity, obs_dim, goal_dim, act_dim, reward_fn, cfg.her_k)
         self.expert: TransitionSet | None = None
 
@@ -95,8 +104,10 @@ class Level:
         b = mix(online, expert)
         with torch.no_grad():
             t = {k: torch.from_numpy(v) for k, v in b.items()}
-            return {"x": self.inputs(b["obs"], b["goal"]), "x2": self.inputs(b["next_obs"], b["goal"]),
-                    "a": t["act"], "r": t["r"], "mask": t["mask"], "expert": t["expert"]}
+            x = self.inputs(b["obs"], b["goal"])
+            r = t["r"] if self.reward_term is None else self.reward_term.reward(x, t["act"])
+            return {"x": x, "x2": self.inputs(b["next_obs"], b["goal"]), "a": t["act"], "r": r, "mask": t["mask"],
+                    "expert": t["expert"]}
 
     def update(self, batch: dict[str, torch.Tensor]) -> dict[str, float]:
         return self.sac.update(batch, self.terms)

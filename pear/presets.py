@@ -60,6 +60,8 @@ class TrainConfig:
     bc_qfilter: bool = _f(False, "Q-filter the BC term (authors' code)")
     disc_lr: float = _f(1e-3, "discriminator learning rate")
     disc_gp: float = _f(0.0, "gradient penalty weight on the discriminators (0 = off)")
+    reward_source: str = _f("env", "critic reward: env (sparse, HER-relabeled) or discriminator (DAC: il=irl's "
+                            "discriminator, trained on expert vs online rows, no IL term on the actor)")
     bc_only: bool = _f(False, "no RL: actors trained by the BC term alone (bc, hbc baselines)")
     # --- relabeling
     relabel: str = _f("adaptive", "subgoal supervision: adaptive, fixed, none")
@@ -113,6 +115,11 @@ ALGOS: dict[str, dict[str, Any]] = {
     "flat": {"levels": 1, "il": "none", "relabel": "none", "margin": False},
     "her-bc": {"levels": 1, "il": "bc", "bc_qfilter": True, "relabel": "none", "margin": False},
     "bc": {"levels": 1, "il": "bc", "relabel": "none", "margin": False, "bc_only": True},
+    # Kostrikov et al. 2018, SAC variant; half expert rows as DAC's equal expert / policy discriminator batches;
+    # a small zero-centred penalty (0.1 and more flattened D on the point mass: see docs/learning.md).
+    # No absorbing states: every episode of these goal envs ends by truncation, which bootstraps (mask 1)
+    "dac": {"levels": 1, "il": "irl", "relabel": "none", "margin": False, "reward_source": "discriminator",
+            "her_k": 0, "expert_fraction": 0.5, "disc_gp": 0.01},
 }
 
 #: per-environment values of the paper's appendix (SPEC §4): steps, psi, p, Q_thresh

@@ -49,6 +49,21 @@ def test_every_algorithm_trains(algo, demos, tmp_path):
     assert (tmp_path / algo / CHECKPOINT).exists()
 
 
+def test_dac_critic_reward_comes_from_the_discriminator(demos, tmp_path):
+    """dac: the critic's batch reward is the discriminator's (finite, in [-1, 0]), not the env's."""
+    trainer = Trainer(_cfg("dac", demos), tmp_path / "dac")
+    rows = trainer.run()
+    assert np.isfinite(rows[-1]["flat/disc"]) and "flat/gen" not in rows[-1]
+    level = trainer.agent.level
+    disc_batch = level.batch(np.random.default_rng(3))
+    level.reward_term = None  # the same rows with the env's reward
+    env_batch = level.batch(np.random.default_rng(3))
+    assert torch.equal(disc_batch["x"], env_batch["x"]) and torch.equal(disc_batch["a"], env_batch["a"])
+    r = disc_batch["r"]
+    assert torch.isfinite(r).all() and (r >= -1).all() and (r <= 0).all()
+    assert not torch.allclose(r, env_batch["r"])
+
+
 def test_same_seed_same_metrics_other_seed_differs(demos, tmp_path):
     a = Trainer(_cfg("pear-irl", demos), tmp_path / "a").run()
     b = Trainer(_cfg("pear-irl", demos), tmp_path / "b").run()
