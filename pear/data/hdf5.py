@@ -197,15 +197,24 @@ class DemoWriter:
         self.close()
 
 
-def _read_episode(g: h5py.Group, env_id: str) -> Episode:
+#: every array of a demo group, as h5py paths inside the group
+ARRAY_KEYS = ("actions", "rewards", "dones", "successes", "states",
+              *(f"{grp}/{k}" for grp in ("obs", "next_obs") for k in OBS_KEYS))
+
+
+def _load_arrays(g: h5py.Group) -> dict[str, np.ndarray]:
+    """Read each array of a demo group once (checks and Episode share them)."""
+    return {k: g[k][()] for k in ARRAY_KEYS}
+
+
+def _episode(arrays: dict[str, np.ndarray], attrs: Any, env_id: str) -> Episode:
     return Episode(
-        obs={k: g["obs"][k][()] for k in OBS_KEYS},
-        next_obs={k: g["next_obs"][k][()] for k in OBS_KEYS},
-        actions=g["actions"][()], rewards=g["rewards"][()], dones=g["dones"][()],
-        successes=g["successes"][()], states=g["states"][()],
-        success=bool(g.attrs["success"]), split=str(g.attrs["split"]),
-        config_index=int(g.attrs["config_index"]), seed=int(g.attrs["seed"]), env_id=env_id,
-        unstable=bool(g.attrs.get("unstable", 0)),
+        obs={k: arrays[f"obs/{k}"] for k in OBS_KEYS}, next_obs={k: arrays[f"next_obs/{k}"] for k in OBS_KEYS},
+        actions=arrays["actions"], rewards=arrays["rewards"], dones=arrays["dones"],
+        successes=arrays["successes"], states=arrays["states"],
+        success=bool(attrs["success"]), split=str(attrs["split"]),
+        config_index=int(attrs["config_index"]), seed=int(attrs["seed"]), env_id=env_id,
+        unstable=bool(attrs.get("unstable", 0)),
     )
 
 
@@ -219,17 +228,21 @@ def iter_demos(path: str | os.PathLike, *, split: str | None = None) -> Iterator
             for name in _demo_names(f["data"]):
                 g = f["data"][name]
                 if split is None or g.attrs["split"] == split:
-                    yield _read_episode(g, env_id)
+                    yield _episode(_load_arrays(g), g.attrs, env_id)
         except (KeyError, OSError) as exc:
             raise DataError(f"{path}: unreadable demo ({exc})") from None
 
 
 def read_demos(path: str | os.PathLike, *, split: str | None = None) -> list[Episode]:
-    """All committed demos of a file, validated for shape and finiteness; the project's one reader."""
-    report = validate(path)
+    """All committed demos of a file, validated for shape and finiteness; the project's one reader.
+
+    One pass over the file: each demo's arrays are read once, checked, and kept."""
+    if split is not None and split not in SPLITS:
+        raise UsageError(f"split must be one of {SPLITS}, got {split!r}")
+    report, episodes = _scan(path, keep=True)
     if report.errors:
         raise DataError(f"{path}: {report.errors[0]}")
-    return list(iter_demos(path, split=split))
+    return [ep for ep in episodes if split is None or ep.split == split]
 
 
 def read_env_args(path: str | os.PathLike) -> dict[str, Any]:
@@ -259,6 +272,12 @@ class ValidationReport:
 
 def validate(path: str | os.PathLike) -> ValidationReport:
     """Check a demo file end to end: structure, shapes, dtypes, finiteness, counters and masks."""
+    return _scan(path, keep=False)[0]
+
+
+def _scan(path: str | os.PathLike, keep: bool) -> tuple[ValidationReport, list[Episode]]:
+    """Validate every committed demo; with ``keep``, also return them as Episodes (arrays read once)."""
+    episodes: list[Episode] = []
     errors: list[str] = []
     notes: list[str] = []
     with _open(path) as f:
@@ -277,10 +296,14 @@ def validate(path: str | os.PathLike) -> ValidationReport:
         for name in names:
             g = data[name]
             try:
-                errors.extend(f"{name}: {e}" for e in _check_demo(g, dims))
+                arrays = _load_arrays(g)
             except (KeyError, OSError) as exc:
                 errors.append(f"{name}: unreadable ({exc})")
                 continue
+            demo_errors = _check_demo(arrays, int(g.attrs.get("num_samples", -1)), dims)
+            errors.extend(f"{name}: {e}" for e in demo_errors)
+            if keep and not demo_errors:
+                episodes.append(_episode(arrays, g.attrs, env_args.get("env_id", "")))
             n = int(g.attrs.get("num_samples", -1))
             steps += n
             lengths.append(n)
@@ -312,36 +335,28 @@ def validate(path: str | os.PathLike) -> ValidationReport:
         )
         if not info.complete:
             notes.append("collection did not finish (resume it with `pear collect ... --resume`)")
-    return ValidationReport(info, errors, notes)
+    return ValidationReport(info, errors, notes), episodes
 
 
-def _check_demo(g: h5py.Group, dims: dict[str, tuple[int, ...]]) -> list[str]:
-    """Errors of one demo group; ``dims`` carries per-array trailing shapes across demos."""
+def _check_demo(arrays: dict[str, np.ndarray], n: int, dims: dict[str, tuple[int, ...]]) -> list[str]:
+    """Errors of one demo's arrays; ``dims`` carries per-array trailing shapes across demos."""
     errs: list[str] = []
-    n = int(g.attrs.get("num_samples", -1))
-    arrays: dict[str, h5py.Dataset] = {k: g[k] for k in ("actions", "rewards", "dones", "successes", "states")}
-    for grp in ("obs", "next_obs"):
-        for key in OBS_KEYS:
-            arrays[f"{grp}/{key}"] = g[grp][key]
-    for key, ds in arrays.items():
-        if ds.shape[:1] != (n,):
-            errs.append(f"{key} has {ds.shape[0] if ds.shape else 0} rows, num_samples is {n}")
+    for key, a in arrays.items():
+        if a.shape[:1] != (n,):
+            errs.append(f"{key} has {a.shape[0] if a.shape else 0} rows, num_samples is {n}")
             continue
-        tail, dim_key = ds.shape[1:], key.split("/")[-1]  # obs/x and next_obs/x share one shape
+        tail, dim_key = a.shape[1:], key.split("/")[-1]  # obs/x and next_obs/x share one shape
         if dims.setdefault(dim_key, tail) != tail:
-            errs.append(f"{key} has shape {ds.shape}, other demos have (N, *{dims[dim_key]})")
-        if ds.dtype.kind not in "fiub":
-            errs.append(f"{key} has dtype {ds.dtype}")
-        elif ds.dtype.kind == "f":
-            values = ds[()]
-            if not np.all(np.isfinite(values)):
-                errs.append(f"{key} contains NaN or inf")
+            errs.append(f"{key} has shape {a.shape}, other demos have (N, *{dims[dim_key]})")
+        if a.dtype.kind not in "fiub":
+            errs.append(f"{key} has dtype {a.dtype}")
+        elif a.dtype.kind == "f" and not np.all(np.isfinite(a)):
+            errs.append(f"{key} contains NaN or inf")
     if errs:
         return errs
     if n > 0:
-        obs, nxt = g["obs"]["observation"][()], g["next_obs"]["observation"][()]
-        if not np.array_equal(obs[1:], nxt[:-1]):
+        if not np.array_equal(arrays["obs/observation"][1:], arrays["next_obs/observation"][:-1]):
             errs.append("obs[t+1] != next_obs[t]: steps are not contiguous")
-        if int(g["dones"][-1]) != 1:
+        if int(arrays["dones"][-1]) != 1:
             errs.append("the last step is not marked done")
     return errs
