@@ -8,6 +8,7 @@ in the config (which IL term, which relabeler, margin on or off), never in code 
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
@@ -255,7 +256,12 @@ class HierarchicalAgent(_AgentBase):
         super().__init__(cfg, spec, demos, rng)
         sac = cfg.sac_config()
         g = spec.goal_dim
-        self.high = Level(spec.obs_dim, g, g, sac, cfg, max(cfg.buffer_size // spec.c, spec.horizon + 1),
+        if cfg.high_q_low not in ("gamma", "c"):
+            raise UsageError(f"unknown high_q_low {cfg.high_q_low!r}; choose gamma or c")
+        if not 0.0 <= cfg.subgoal_test <= 1.0:
+            raise UsageError(f"subgoal_test must be a probability, got {cfg.subgoal_test}")
+        high_sac = dataclasses.replace(sac, q_low=-float(spec.c)) if cfg.high_q_low == "c" else sac
+        self.high = Level(spec.obs_dim, g, g, high_sac, cfg, max(cfg.buffer_size // spec.c, spec.horizon + 1),
                           spec.reward_fn, margin=cfg.margin and cfg.margin_level == "high")
         self.low = Level(spec.obs_dim, g, spec.act_dim, sac, cfg, cfg.buffer_size, spec.reward_fn,
                          margin=cfg.margin and cfg.margin_level == "low")
@@ -265,6 +271,7 @@ class HierarchicalAgent(_AgentBase):
         self.subgoal = np.zeros(g)
         self.subgoal_unit = np.zeros(g, np.float32)
         self.t = 0
+        self.testing = False  # HAC: the current subgoal is tested (the low level acts without exploration)
         self.history: list[tuple[np.ndarray, np.ndarray]] = []  # (subgoal, reached) of this episode
         for d in self.demos:  # expert inputs count for the normalisers from the start
             self.high.observe_inputs(d.obs, d.goal)
@@ -281,6 +288,7 @@ class HierarchicalAgent(_AgentBase):
     # ---------------------------------------------------------------- acting
     def reset(self, obs: dict[str, np.ndarray]) -> None:
         self.t = 0
+        self.testing = False
         self.history = []
         self.hl_roll.start(obs["observation"], obs["achieved_goal"])
         self.ll_roll.start(obs["observation"], obs["achieved_goal"])
@@ -293,6 +301,10 @@ class HierarchicalAgent(_AgentBase):
             else:
                 u = self.high.act(obs["observation"], obs["desired_goal"], deterministic)
             self.subgoal_unit, self.subgoal = u, self.to_goal(u)
+            self.testing = (not deterministic and self.cfg.subgoal_test > 0
+                            and self.rng.random() < self.cfg.subgoal_test)
+        if self.testing:
+            return self.low.act(obs["observation"], self.subgoal, True)
         if explore and self.rng.random() < self.cfg.random_eps:
             return self.rng.uniform(-1, 1, self.spec.act_dim).astype(np.float32)
         return self.low.act(obs["observation"], self.subgoal, deterministic)
@@ -302,14 +314,28 @@ class HierarchicalAgent(_AgentBase):
         if learn:
             self.ll_roll.step(self.subgoal, action, next_obs["observation"], next_obs["achieved_goal"], terminated)
         if self.t % self.spec.c == 0 or terminated or truncated:
-            self.history.append((self.subgoal.copy(), next_obs["achieved_goal"].copy()))
+            reached = next_obs["achieved_goal"]
+            self.history.append((self.subgoal.copy(), reached.copy()))
             if learn:
-                penalty = 0.0  # hier-neg: the high level pays when the low level missed the subgoal
-                if self.cfg.miss_penalty and self.spec.reward_fn(next_obs["achieved_goal"][None], self.subgoal[None])[0] < 0:
-                    penalty = -self.cfg.miss_penalty
-                self.hl_roll.step(obs["desired_goal"], self.subgoal_unit, next_obs["observation"],
-                                  next_obs["achieved_goal"], terminated, penalty)
+                missed = bool((self.cfg.miss_penalty or self.testing)
+                              and self.spec.reward_fn(reached[None], self.subgoal[None])[0] < 0)
+                if self.testing and missed:
+                    self._store_test_penalty(obs["desired_goal"], next_obs)
+                # hier-neg: the high level pays when the low level missed the subgoal
+                penalty = -self.cfg.miss_penalty if self.cfg.miss_penalty and missed else 0.0
+                # HAC's hindsight action: the subgoal the low level did reach
+                act = self.to_unit(reached) if self.cfg.hindsight_action else self.subgoal_unit
+                self.hl_roll.step(obs["desired_goal"], act, next_obs["observation"], reached, terminated, penalty)
                 self.ll_roll.flush(self.low)
+
+    def _store_test_penalty(self, goal: np.ndarray, next_obs: dict[str, np.ndarray]) -> None:
+        """HAC: a tested subgoal the low level missed gives the high level (s, g, proposed subgoal, s') with
+        reward -c and no bootstrap, as a one-transition episode HER leaves alone (a ``fixed`` row)."""
+        roll = self.hl_roll  # its last state is where this segment started
+        self.high.buffer.add_episode(np.stack([roll.obs[-1], next_obs["observation"]]),
+                                     np.stack([roll.ag[-1], next_obs["achieved_goal"]]), goal[None],
+                                     self.subgoal_unit[None], np.ones(1, bool),
+                                     bonus=np.full(1, -float(self.spec.c), np.float32), fixed=np.ones(1, bool))
 
     def end_episode(self, learn: bool = True) -> None:
         if learn:

@@ -4,7 +4,8 @@ Both return numpy batches with the same keys (``obs, goal, act, next_obs, r, mas
 online and expert rows by ratio (:func:`mix`). Rewards are recomputed at sample time from the
 (possibly relabeled) goal with the environment's vectorised ``compute_reward``. Timeouts are handled
 here too: ``mask`` is ``1 - terminated``, so an episode cut by the time limit bootstraps from its last
-state, and only a true termination stops the bootstrap.
+state, and only a true termination stops the bootstrap. Rows marked ``fixed`` (HAC's subgoal-test
+penalties) keep their stored goal and reward.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ class HERBuffer:
     sampled goals with an achieved goal of a later state of the same episode ("future", HER).
     """
 
-    _ARRAYS = ("obs", "ag", "goal", "act", "terminal", "bonus", "valid", "ep_id", "ep_last")
+    _ARRAYS = ("obs", "ag", "goal", "act", "terminal", "bonus", "fixed", "valid", "ep_id", "ep_last")
 
     def __init__(self, capacity: int, obs_dim: int, goal_dim: int, act_dim: int, reward_fn: RewardFn,
                  her_k: int = 4) -> None:
@@ -36,6 +37,7 @@ class HERBuffer:
         self.act = np.zeros((capacity, act_dim), np.float32)
         self.terminal = np.zeros(capacity, bool)
         self.bonus = np.zeros(capacity, np.float32)
+        self.fixed = np.zeros(capacity, bool)
         self.valid = np.zeros(capacity, bool)
         self.ep_id = np.full(capacity, -1, np.int64)
         self.ep_last = np.zeros(capacity, np.int64)
@@ -46,9 +48,10 @@ class HERBuffer:
         return int(self.valid[: self.size].sum())
 
     def add_episode(self, obs: np.ndarray, ag: np.ndarray, goal: np.ndarray, act: np.ndarray,
-                    terminal: np.ndarray, bonus: np.ndarray | None = None) -> None:
+                    terminal: np.ndarray, bonus: np.ndarray | None = None, fixed: np.ndarray | None = None) -> None:
         """obs, ag: (T+1, .) states s_0..s_T; goal, act, terminal: (T, .) per transition; ``bonus`` (T,)
-        is added to the recomputed reward whatever the goal (e.g. hier-neg's penalty for a missed subgoal)."""
+        is added to the recomputed reward whatever the goal (e.g. hier-neg's penalty for a missed subgoal);
+        ``fixed`` (T,) marks rows whose reward is ``bonus`` alone and whose goal HER never relabels."""
         n = len(act)
         if n + 1 > self.capacity:
             raise ValueError(f"episode of {n} steps does not fit a buffer of {self.capacity} rows")
@@ -60,6 +63,9 @@ class HERBuffer:
         self.bonus[s] = 0.0
         if bonus is not None:
             self.bonus[s][:n] = bonus
+        self.fixed[s] = False
+        if fixed is not None:
+            self.fixed[s][:n] = fixed
         self.valid[s] = True
         self.valid[self.ptr + n] = False
         self.ep_id[s] = self.episodes
@@ -79,12 +85,13 @@ class HERBuffer:
             # a future state j in [i+1, last]; skip rows a newer episode has overwritten since
             span = self.ep_last[idx] - idx
             j = idx + 1 + np.floor(rng.random(n) * span).astype(np.int64)
-            her &= self.ep_id[j] == self.ep_id[idx]
+            her &= (self.ep_id[j] == self.ep_id[idx]) & ~self.fixed[idx]
             goal[her] = self.ag[j[her]]
         nxt = idx + 1
+        r = np.where(self.fixed[idx], np.float32(0.0), np.asarray(self.reward_fn(self.ag[nxt], goal), np.float32))
         return {
             "obs": self.obs[idx], "goal": goal, "act": self.act[idx], "next_obs": self.obs[nxt],
-            "r": np.asarray(self.reward_fn(self.ag[nxt], goal), np.float32) + self.bonus[idx],
+            "r": r + self.bonus[idx],
             "mask": (~self.terminal[idx]).astype(np.float32),
         }
 

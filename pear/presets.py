@@ -45,7 +45,7 @@ class TrainConfig:
     rl_scale: float = _f(1.0, "weight of the RL actor loss (authors' code: 0.001)")
     q_normalize: bool = _f(False, "divide the RL actor loss by mean |Q| so its weight against psi * IL stays fixed")
     action_l2: float = _f(0.0, "action penalty weight on the actor (authors' code: 0.001)")
-    clip_target: bool = _f(True, "clip TD targets to [-1/(1-gamma), 0]")
+    clip_target: bool = _f(True, "clip TD targets to [-1/(1-gamma), 0] (the high level's bound: high_q_low)")
     bf16: bool = _f(False, "bf16 autocast for the networks")
     batch_size: int = _f(256, "rows per gradient step (online + expert)")
     expert_fraction: float = _f(0.125, "fraction of each batch drawn from expert rows (authors: 128 of 1024)")
@@ -53,6 +53,13 @@ class TrainConfig:
     her_k: int = _f(4, "HER future relabeling ratio k (0 = off)")
     updates_per_episode: int = _f(10, "gradient steps per level after each episode")
     miss_penalty: float = _f(0.0, "extra negative high-level reward when the low level misses the subgoal (hier-neg)")
+    hindsight_action: bool = _f(False, "HAC: the high level stores the subgoal the low level reached after its c steps "
+                                "as its action, instead of the proposed one")
+    subgoal_test: float = _f(0.0, "HAC subgoal testing: probability that a training proposal is tested (the low level "
+                             "acts without exploration for that segment; a missed tested subgoal adds a high-level "
+                             "transition with the proposed subgoal, reward -c, no bootstrap); 0 = off, HAC: 0.2")
+    high_q_low: str = _f("gamma", "lower bound of the high level's clipped targets: gamma = -1/(1-gamma), "
+                         "c = -c (HAC: the subgoal-test penalty)")
     random_eps: float = _f(0.0, "probability of a uniformly random action / subgoal while training")
     # --- imitation
     il: str = _f("irl", "imitation term at both levels: none, bc, irl")
@@ -111,6 +118,12 @@ ALGOS: dict[str, dict[str, Any]] = {
     "rpl": {"levels": 2, "il": "bc", "relabel": "fixed", "repopulate_every": 0, "margin": False},
     "hier": {"levels": 2, "il": "none", "relabel": "none", "margin": False},
     "hier-neg": {"levels": 2, "il": "none", "relabel": "none", "margin": False, "miss_penalty": 1.0},
+    # Levy et al. 2019 (SAC instead of DDPG): hindsight actions, HER goals (her_k), subgoal tests, Q in [-c, 0]
+    "hac": {"levels": 2, "il": "none", "relabel": "none", "margin": False, "hindsight_action": True,
+            "subgoal_test": 0.2, "high_q_low": "c"},
+    # the paper's HAC ablation: HAC plus fixed-window subgoal supervision and BC at both levels
+    "hac-demos": {"levels": 2, "il": "bc", "relabel": "fixed", "repopulate_every": 0, "margin": False,
+                  "hindsight_action": True, "subgoal_test": 0.2, "high_q_low": "c"},
     "hbc": {"levels": 2, "il": "bc", "relabel": "fixed", "repopulate_every": 0, "margin": False, "bc_only": True},
     "flat": {"levels": 1, "il": "none", "relabel": "none", "margin": False},
     "her-bc": {"levels": 1, "il": "bc", "bc_qfilter": True, "relabel": "none", "margin": False},

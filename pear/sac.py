@@ -32,7 +32,9 @@ class SACConfig:
     alpha: float = field(default=0.05, metadata={"help": "entropy temperature (initial value when tuned)"})
     autotune: bool = field(default=False, metadata={"help": "tune alpha toward target_entropy (else fixed)"})
     target_entropy: float | None = field(default=None, metadata={"help": "tuning target; None = -action_dim"})
-    clip_target: bool = field(default=True, metadata={"help": "clip TD targets to [-1/(1-gamma), 0] (sparse -1/0 rewards)"})
+    clip_target: bool = field(default=True, metadata={"help": "clip TD targets to [q_low, 0] (sparse -1/0 rewards)"})
+    q_low: float | None = field(default=None, metadata={"help": "lower bound of the clipped targets; None = -1/(1-gamma) "
+                                                                "(HAC's high level: -c)"})
     rl_scale: float = field(default=1.0, metadata={"help": "weight of the RL actor loss (authors: 0.001 with psi 0.005)"})
     q_normalize: bool = field(default=False, metadata={"help": "divide the RL actor loss by mean |Q| (TD3+BC style), so "
                                                            "its weight against the IL terms stays fixed as Q grows"})
@@ -151,7 +153,7 @@ class SAC(nn.Module):
         if cfg.autotune:
             groups.append({"params": [self.log_alpha]})
         self.optimizer = torch.optim.Adam(groups, lr=cfg.lr, fused=True)
-        self.q_low = -1.0 / (1.0 - cfg.gamma)
+        self.q_low = cfg.q_low if cfg.q_low is not None else -1.0 / (1.0 - cfg.gamma)
 
     @property
     def alpha(self) -> torch.Tensor:
@@ -161,15 +163,19 @@ class SAC(nn.Module):
         return torch.autocast("cpu", dtype=torch.bfloat16) if self.cfg.bf16 else nullcontext()
 
     # ------------------------------------------------------------------ losses
+    @torch.no_grad()
+    def td_target(self, b: dict[str, torch.Tensor]) -> torch.Tensor:
+        """Soft TD target, clipped to [q_low, 0]; a timeout (mask 1) bootstraps, a termination does not."""
+        a2, logp2, _ = self.actor(b["x2"])
+        q2 = self.critic_target(b["x2"], a2).min(0).values - self.alpha * logp2
+        y = b["r"] + self.cfg.gamma * b["mask"] * q2
+        if self.cfg.clip_target:
+            y = y.clamp(self.q_low, 0.0)
+        return y
+
     def critic_loss(self, b: dict[str, torch.Tensor], q: torch.Tensor) -> torch.Tensor:
-        """TD error of every critic against the clipped soft target; a timeout (mask 1) bootstraps."""
-        with torch.no_grad():
-            a2, logp2, _ = self.actor(b["x2"])
-            q2 = self.critic_target(b["x2"], a2).min(0).values - self.alpha * logp2
-            y = b["r"] + self.cfg.gamma * b["mask"] * q2
-            if self.cfg.clip_target:
-                y = y.clamp(self.q_low, 0.0)
-        return (q - y).square().mean(1).sum()
+        """TD error of every critic against the clipped soft target."""
+        return (q - self.td_target(b)).square().mean(1).sum()
 
     def actor_loss(self, logp: torch.Tensor, q_pi: torch.Tensor, pi: torch.Tensor) -> torch.Tensor:
         scale = self.cfg.rl_scale
