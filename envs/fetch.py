@@ -162,6 +162,9 @@ def fetch_initial_pose(model: mujoco.MjModel, data: mujoco.MjData, n_substeps: i
 class FetchTaskEnv(PearGoalEnv):
     """Shared Fetch machinery: scene composition, Fetch control, the [p, o, q, e] observation."""
 
+    #: metres of mocap displacement per unit of a[:3]
+    action_scale: ClassVar[float] = ACTION_SCALE
+
     def __init__(self, render_mode: str | None = None, width: int = 480, height: int = 480,
                  obs_mode: str = "paper", delta: float = 0.05) -> None:
         """``obs_mode``: "paper" (20-d, with velocities) or "authors" (9-d); ``delta``: success radius."""
@@ -224,7 +227,7 @@ class FetchTaskEnv(PearGoalEnv):
     # ------------------------------------------------------------ control
     def _set_action(self, action: np.ndarray) -> None:
         d = self.data
-        d.mocap_pos[0] = d.xpos[self._gripper_body] + ACTION_SCALE * action[:3]
+        d.mocap_pos[0] = d.xpos[self._gripper_body] + self.action_scale * action[:3]
         d.ctrl[self._finger_act] = np.clip(d.qpos[self._finger_qadr] + action[3], *FINGER_CTRL_RANGE)
 
     def _simulate(self) -> None:
@@ -269,6 +272,14 @@ class FetchTaskEnv(PearGoalEnv):
     def finger_opening(self) -> float:
         """Sum of both finger joint positions: 0 closed, 0.1 fully open."""
         return float(self.data.qpos[self._finger_qadr].sum())
+
+    def gripper_workspace(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) world box the grip site may be sent to (RAPS go-to targets): over the table inside
+        the tray walls with room for the open fingers, from fingertips just above the table to 0.25 m up."""
+        half = np.asarray(TABLE_HALF) - 2 * TRAY_HALF_THICKNESS - 0.03
+        low = np.array([TABLE_CENTER[0] - half[0], TABLE_CENTER[1] - half[1], TABLE_Z + 0.02])
+        high = np.array([TABLE_CENTER[0] + half[0], TABLE_CENTER[1] + half[1], TABLE_Z + 0.25])
+        return low, high
 
     def _sample_table_xy(self, rng: np.random.Generator, avoid: tuple[float, float] | None = None) -> np.ndarray:
         """Uniform point of the work area; with ``avoid``, outside FIXTURE_CLEARANCE of that fixture."""

@@ -74,6 +74,8 @@ class KitchenEnv(PearGoalEnv):
     n_substeps: ClassVar[int] = 40
     task: ClassVar[str] = "Open the microwave door, then turn the bottom burner knob."
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 12}
+    #: joint speed (rad/s, m/s for the fingers) of a unit action
+    max_joint_speed: ClassVar[float] = MAX_JOINT_SPEED
 
     def __init__(self, render_mode: str | None = None, width: int = 480, height: int = 480) -> None:
         self.action_space = spaces.Box(-1.0, 1.0, shape=(N_ROBOT,), dtype=np.float32)

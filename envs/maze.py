@@ -101,6 +101,8 @@ class MazeEnv(PearGoalEnv):
 
     grid_shape: ClassVar[tuple[int, int]] = (W, H)
     cell_size: ClassVar[float] = CELL
+    #: metres of mocap displacement per unit of a[:2]
+    action_scale: ClassVar[float] = 0.05
 
     def __init__(self, goal_mode: str = "random", render_mode: str | None = None,
                  width: int = 480, height: int = 480) -> None:
@@ -241,8 +243,8 @@ class MazeEnv(PearGoalEnv):
     def _set_action(self, action: np.ndarray) -> None:
         grip = self.data.site_xpos[self._grip_id]
         mocap = self.data.mocap_pos[self._mocap_id]
-        mocap[0] = grip[0] + 0.05 * action[0]
-        mocap[1] = grip[1] + 0.05 * action[1]
+        mocap[0] = grip[0] + self.action_scale * action[0]
+        mocap[1] = grip[1] + self.action_scale * action[1]
         mocap[2] = self._mocap_z
 
     def _simulate(self) -> None:

@@ -57,7 +57,7 @@ def load_demos(cfg: TrainConfig) -> list[DemoArrays]:
 
 
 def rollout(env, agent, split: str, index: int, deterministic: bool, learn: bool) -> tuple[bool, float, int]:
-    """One episode on configuration (split, index): (final success, non-stationarity, steps)."""
+    """One episode on configuration (split, index): (final success, non-stationarity, env steps)."""
     obs, _ = env.reset(options={"split": split, "index": int(index)})
     agent.reset(obs)
     steps, terminated, truncated = 0, False, False
@@ -66,7 +66,7 @@ def rollout(env, agent, split: str, index: int, deterministic: bool, learn: bool
         next_obs, _, terminated, truncated, info = env.step(action)
         agent.observe(obs, action, next_obs, terminated, truncated, learn=learn)
         obs = next_obs
-        steps += 1
+        steps += int(info.get("env_steps", 1))  # a primitive (raps) reports the env steps it took
     agent.end_episode(learn=learn)
     success = bool(env.success(obs["achieved_goal"], obs["desired_goal"]))
     ns = agent.episode_nonstationarity() if hasattr(agent, "episode_nonstationarity") else float("nan")
@@ -104,6 +104,12 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         factory = env_factory or (lambda: make_env(cfg.env))
+        if cfg.primitives:  # raps: one agent step is one primitive, in training and evaluation
+            if cfg.il != "none":
+                raise UsageError("primitives: demo actions are env actions, not primitives; use il=none")
+            from pear.primitives import PrimitiveEnv
+            make_base = factory
+            factory = lambda: PrimitiveEnv(make_base(), max_steps=cfg.c or None)
         self.env, self.eval_env = factory(), factory()
         self.demos = list(demos) if demos is not None else load_demos(cfg)
         self.spec = EnvSpec.from_env(self.env, self.demos, cfg.c)

@@ -39,7 +39,9 @@ def _strip(rows):
     return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows]
 
 
-@pytest.mark.parametrize("algo", sorted(ALGOS))
+@pytest.mark.parametrize("algo", [
+    pytest.param(a, marks=pytest.mark.skip(reason="primitives need a MuJoCo env: tests/test_primitives.py trains raps"))
+    if ALGOS[a].get("primitives") else a for a in sorted(ALGOS)])
 def test_every_algorithm_trains(algo, demos, tmp_path):
     rows = Trainer(_cfg(algo, demos), tmp_path / algo).run()
     assert [r["step"] for r in rows] == [0, 150, 300]
