@@ -94,7 +94,8 @@ class GAILTerm(LossTerm):
         frozen = {k: v.detach() for k, v in self.disc.named_parameters()}
         d_gen = functional_call(self.disc, frozen, (torch.cat([x, a_pi], -1),)).float().squeeze(-1)
         loss_g = 0.5 * (d_gen - 1.0).square().mean()
-        return loss_d + self.psi * loss_g, {"disc": loss_d.item(), "gen": loss_g.item()}
+        mse = (ctx.pi_mean[rows].detach() - a_e).square().sum(-1).mean()  # how close imitation is (as BC's "bc")
+        return loss_d + self.psi * loss_g, {"disc": loss_d.item(), "gen": loss_g.item(), "il_mse": mse.item()}
 
     def _online_loss(self, ctx: UpdateContext, rows: torch.Tensor) -> tuple[torch.Tensor, dict[str, float]]:
         """DAC: expert rows vs online rows of the same batch; logs the mean reward the critic got."""

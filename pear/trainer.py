@@ -29,16 +29,30 @@ CONFIG, METRICS, CHECKPOINT = "config.json", "metrics.jsonl", "checkpoint.pt"
 TIMING_KEYS = ("wall_time", "relabel_time", "steps_per_s")
 
 
-def make_env(name: str):
+def make_env(name: str, kwargs: dict[str, Any] | None = None):
     """A registered env by short name or id, or ``package.module:Class`` for a custom one."""
     if ":" in name:
         module, _, cls = name.partition(":")
         try:
-            return getattr(importlib.import_module(module), cls)()
+            return getattr(importlib.import_module(module), cls)(**(kwargs or {}))
         except (ImportError, AttributeError) as exc:
             raise UsageError(f"cannot load env {name!r}: {exc}") from exc
     import pear.envs
-    return pear.envs.make(name)
+    return pear.envs.make(name, **(kwargs or {}))
+
+
+def demo_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
+    """The env options the demos were collected with (e.g. maze ``goal_mode``, pick ``obs_mode``), so that
+    training and evaluation run the environment the demos came from; {} without a demo file."""
+    if not cfg.demos or not Path(cfg.demos).exists() or ":" in cfg.env:
+        return {}
+    import pear.envs
+    from pear.data.hdf5 import read_env_args
+    args = read_env_args(cfg.demos)
+    name = args.get("env_name")
+    if name and pear.envs.resolve(cfg.env).name != name:
+        raise UsageError(f"{cfg.demos} holds demos of env {name!r}, not {cfg.env!r}")
+    return dict(args.get("env_kwargs") or {})
 
 
 def load_demos(cfg: TrainConfig) -> list[DemoArrays]:
@@ -103,7 +117,8 @@ class Trainer:
         torch.set_num_threads(cfg.threads)
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
-        factory = env_factory or (lambda: make_env(cfg.env))
+        env_kwargs = demo_env_kwargs(cfg) if env_factory is None else {}
+        factory = env_factory or (lambda: make_env(cfg.env, env_kwargs))
         if cfg.primitives:  # raps: one agent step is one primitive, in training and evaluation
             if cfg.il != "none":
                 raise UsageError("primitives: demo actions are env actions, not primitives; use il=none")

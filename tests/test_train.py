@@ -181,3 +181,19 @@ def test_learning_signal_flat_her(tmp_path):
                                        "updates_per_episode": 20, "rl_scale": 1.0})
     rows = Trainer(cfg, tmp_path / "flat").run()
     assert rows[-1]["test_success"] >= 0.8
+
+
+def test_training_env_takes_the_demo_files_env_options(tmp_path):
+    """Demos collected with env options (maze goal_mode=fixed) train and evaluate on that same env."""
+    from pear.collect import collect
+    from pear.errors import UsageError
+    from pear.trainer import demo_env_kwargs, make_env
+
+    path = tmp_path / "maze_fixed.h5"
+    collect("maze", 1, path, env_kwargs={"goal_mode": "fixed"})
+    cfg = resolve("pear-bc", "maze", overrides={"demos": str(path)})
+    kwargs = demo_env_kwargs(cfg)
+    assert kwargs == {"goal_mode": "fixed"}
+    assert make_env(cfg.env, kwargs).goal_mode == "fixed"
+    with pytest.raises(UsageError, match="holds demos of env 'maze'"):
+        demo_env_kwargs(resolve("pear-bc", "pick", overrides={"demos": str(path)}))
