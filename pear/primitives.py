@@ -16,12 +16,14 @@ while it moves):
   on the site Jacobian, gravity feed-forward), ``rotate(θ)`` of the wrist joint (up to π/2), ``open``,
   ``close``. The kitchen's 9-d joint-velocity action has no absolute end-effector target to scale to.
 
-A primitive runs until its condition holds (target within ``TOL``, fingers or wrist settled, or the
-motion stalled against an obstacle) and for at most ``max_steps`` env steps (default: the env's ``c``,
-the budget PEAR's low level gets per subgoal), always at least one. The episode is the underlying one
-split into primitive calls: it truncates when the underlying env does (its step budget is used up, a
-primitive running into the limit is cut short), so ``horizon`` (the most calls) is the underlying
-horizon. ``info["env_steps"]`` is the number of env steps a call took (the trainer counts those).
+A primitive runs for ``max_steps`` env steps (default: the env's ``c``, what PEAR's low level gets per
+subgoal), its controller tracking the target (and holding it once there) all the while; a fixed duration,
+as in RAPS, so that a call that has arrived, stalled against a wall or closed on nothing early does not
+hand back a decision after one step (the episode would become a long chain of tiny decisions). The
+episode is the underlying one split into primitive calls: ``horizon`` = ceil(underlying horizon /
+max_steps) calls (maze 15, pick 7, bin 8, hollow 10, kitchen 15), and it truncates when the underlying
+env does, its step budget used up (a call running into the limit is cut short). ``info["env_steps"]`` is
+the number of env steps a call took (the trainer counts those).
 """
 
 from __future__ import annotations
@@ -35,11 +37,6 @@ from gymnasium import spaces
 
 from pear.errors import UsageError
 
-#: go-to tolerance (m) and the per-step motion under which a go-to counts as stalled
-TOL = 0.01
-STALL = 1e-3
-#: finger / wrist change per step under which an open, close or rotate has settled
-SETTLE = 1e-3
 #: largest relative move per axis (m) and wrist turn (rad)
 MOVE_BY = 0.15
 ROTATE = np.pi / 2
@@ -71,7 +68,6 @@ class _FetchPrimitives:
 
     def begin(self, name: str, args: np.ndarray) -> None:
         p = self.env.gripper_position()
-        self.name, self.last, self.last_open = name, p, self.env.finger_opening()
         if name == "move_to":
             self.target = self.low + (args + 1.0) * 0.5 * (self.high - self.low)
         elif name == "move_by":
@@ -81,14 +77,6 @@ class _FetchPrimitives:
 
     def action(self) -> np.ndarray:
         return np.append(_toward(self.env.gripper_position(), self.target, self.env.action_scale), self.grip)
-
-    def done(self, steps: int) -> bool:
-        p, opening = self.env.gripper_position(), self.env.finger_opening()
-        moved, changed = np.linalg.norm(p - self.last), abs(opening - self.last_open)
-        self.last, self.last_open = p, opening
-        if self.name in ("open", "close"):
-            return steps >= 2 and changed < SETTLE
-        return bool(np.linalg.norm(self.target - p) <= TOL or (steps >= 2 and moved < STALL))
 
 
 class _MazePrimitives:
@@ -105,7 +93,6 @@ class _MazePrimitives:
 
     def begin(self, name: str, args: np.ndarray) -> None:
         p = self.env.gripper_pos()[:2]
-        self.last = p
         if name == "move_to":
             self.target = self.low + (args + 1.0) * 0.5 * (self.high - self.low)
         else:
@@ -113,11 +100,6 @@ class _MazePrimitives:
 
     def action(self) -> np.ndarray:
         return np.append(_toward(self.env.gripper_pos()[:2], self.target, self.env.action_scale), [0.0, 0.0])
-
-    def done(self, steps: int) -> bool:
-        p = self.env.gripper_pos()[:2]
-        moved, self.last = np.linalg.norm(p - self.last), p
-        return bool(np.linalg.norm(self.target - p) <= TOL or (steps >= 2 and moved < STALL))
 
 
 class _KitchenPrimitives:
@@ -139,7 +121,6 @@ class _KitchenPrimitives:
         self.name = name
         self.q_hold = self.env.robot_qpos()
         pos, self.rot0 = self.env.site_pose(self.site)
-        self.last = pos if name == "move_by" else self.q_hold.copy()
         if name == "move_by":
             self.target = pos + MOVE_BY * args
         elif name == "rotate":
@@ -165,18 +146,6 @@ class _KitchenPrimitives:
         action[:7] = qdot / env.max_joint_speed + env.hold_action()[:7]
         action[7:] = self.grip
         return np.clip(action, -1.0, 1.0)
-
-    def done(self, steps: int) -> bool:
-        q = self.env.robot_qpos()
-        if self.name == "move_by":
-            pos = self.env.site_pose(self.site)[0]
-            moved, self.last = np.linalg.norm(pos - self.last), pos
-            return bool(np.linalg.norm(self.target - pos) <= TOL or (steps >= 2 and moved < STALL))
-        if self.name == "rotate":
-            moved, self.last = abs(q[6] - self.last[6]), q
-            return bool(abs(self.q_hold[6] - q[6]) <= 0.02 or (steps >= 2 and moved < SETTLE))
-        changed, self.last = abs(q[7:].sum() - self.last[7:].sum()), q
-        return steps >= 2 and changed < SETTLE
 
 
 def _primitive_set(env: Any):
@@ -207,7 +176,8 @@ class PrimitiveEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.max_steps = int(max_steps or base.c)
         if self.max_steps < 1:
             raise UsageError(f"max_steps must be at least 1, got {max_steps}")
-        self.name, self.delta, self.horizon = base.name, base.delta, int(base.horizon)
+        self.name, self.delta = base.name, base.delta
+        self.horizon = -(-int(base.horizon) // self.max_steps)
         #: primitive calls per decision (a primitive is the unit of control here)
         self.c = 1
 
@@ -231,7 +201,7 @@ class PrimitiveEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         for n in range(1, self.max_steps + 1):
             obs, reward, terminated, truncated, info = self.env.step(self.prims.action())
             unstable = unstable or bool(info.get("unstable", False))
-            if terminated or truncated or self.prims.done(n):
+            if terminated or truncated:
                 break
         return obs, reward, terminated, truncated, {**info, "unstable": unstable, "env_steps": n,
                                                     "primitive": prim.name}

@@ -10,9 +10,12 @@ from gymnasium.utils.env_checker import check_env
 import pear.envs
 from pear.errors import UsageError
 from pear.presets import resolve
-from pear.primitives import TOL, PrimitiveEnv
+from pear.primitives import PrimitiveEnv
 from pear.trainer import Trainer, evaluate
 from pear_cli.app import run as cli
+
+#: how close a go-to must bring the gripper to its target (m)
+TOL = 0.01
 
 
 def _action(env: PrimitiveEnv, name: str, args=()) -> np.ndarray:
@@ -43,7 +46,8 @@ def test_gymnasium_check_env(wrapped):
 
 def test_goal_env_contract(wrapped):
     base = wrapped.unwrapped
-    assert (wrapped.horizon, wrapped.max_steps, wrapped.delta) == (base.horizon, base.c, base.delta)
+    assert (wrapped.max_steps, wrapped.delta) == (base.c, base.delta)
+    assert wrapped.horizon == base.horizon // base.c  # maze 15, pick 7 primitive calls
     obs, info = wrapped.reset(options={"split": "test", "index": 7})
     assert info["split"] == "test" and info["index"] == 7 and base.configuration == ("test", 7)
     assert wrapped.observation_space.contains(obs) and set(obs) == {"observation", "achieved_goal", "desired_goal"}
@@ -55,18 +59,22 @@ def test_goal_env_contract(wrapped):
     np.testing.assert_array_equal(wrapped.goal_distance(batch, batch), [0.0, 0.0])
 
 
-def test_episode_keeps_the_underlying_step_budget(wrapped):
+def test_episode_is_the_underlying_step_budget_split_into_primitive_calls(wrapped):
     rng = np.random.default_rng(0)
-    for index in range(3):
+    base = wrapped.unwrapped
+    for index in range(2):
         wrapped.reset(options={"split": "train", "index": index})
-        used, truncated, calls = 0, False, 0
-        while not truncated:
+        for call in range(wrapped.horizon):
             _, _, terminated, truncated, info = wrapped.step(rng.uniform(-1, 1, wrapped.action_space.shape))
-            assert not terminated and 1 <= info["env_steps"] <= wrapped.max_steps
-            used += info["env_steps"]
-            calls += 1
-            assert truncated == (used == wrapped.horizon)
-        assert used == wrapped.unwrapped._t == wrapped.horizon and calls <= wrapped.horizon
+            assert not terminated and info["env_steps"] == wrapped.max_steps
+            assert truncated == (call == wrapped.horizon - 1) and not info["unstable"]
+        assert base._t == base.horizon
+    # a shorter primitive budget than c splits the same episode into more calls, the last one cut short
+    short = PrimitiveEnv(type(base)(), max_steps=base.c - 1)
+    short.reset(options={"split": "train", "index": 0})
+    steps = [short.step(short.action_space.sample())[4]["env_steps"] for _ in range(short.horizon)]
+    assert short.horizon == -(-base.horizon // (base.c - 1)) and sum(steps) == base.horizon
+    assert steps[:-1] == [base.c - 1] * (short.horizon - 1) and 1 <= steps[-1] <= base.c - 1
 
 
 def test_decode_picks_the_argmax_primitive_and_its_own_arguments():
@@ -110,7 +118,7 @@ def test_pick_primitives_solve_the_task_when_scripted():
     assert info["is_success"]
 
 
-def test_maze_go_to_reaches_a_target_in_sight_and_stops_at_walls():
+def test_maze_go_to_reaches_a_target_in_sight_and_is_stopped_by_walls():
     env = PrimitiveEnv(pear.envs.make("maze"))
     base = env.unwrapped
     obs, _ = env.reset(options={"split": "test", "index": 0})
@@ -127,12 +135,13 @@ def test_maze_go_to_reaches_a_target_in_sight_and_stops_at_walls():
     obs, _, _, _, info = env.step(_action(env, "move_to", _unit(env, target)))
     assert np.linalg.norm(obs["achieved_goal"][:2] - target) <= TOL
     assert obs["achieved_goal"][2] == pytest.approx(base.goal_height, abs=2e-3)
-    obs, _, _, _, info = env.step(_action(env, "move_by", [0.0, 0.0]))
-    assert info["env_steps"] == 1  # already there
-    # a target behind the border wall: the gripper stalls against it and the call ends before its budget
+    obs, _, _, _, info = env.step(_action(env, "move_by", [0.0, 0.0]))  # holds where it is
+    assert np.linalg.norm(obs["achieved_goal"][:2] - target) <= TOL
+    # toward the border wall, 15 cm per call: the gripper ends against the wall, not through it
     for _ in range(4):
         obs, _, _, truncated, info = env.step(_action(env, "move_by", [-1.0, 0.0]))
-    assert info["env_steps"] < env.max_steps and base.is_free(obs["achieved_goal"][:2])
+    p = obs["achieved_goal"][:2]
+    assert base.is_free(p) and not base.is_free(p - [0.01, 0.0])
 
 
 def test_kitchen_primitives_move_the_end_effector_turn_the_wrist_and_work_the_fingers():
