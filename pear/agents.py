@@ -133,6 +133,15 @@ class Level:
         if with_buffer:
             self.buffer.load_state_dict(state["buffer"])
 
+    def policy_state(self) -> dict[str, Any]:
+        """What acting needs (actor and normaliser, copied): a small snapshot, unlike :meth:`state_dict`."""
+        copy = lambda sd: {k: v.detach().clone() for k, v in sd.items()}
+        return {"actor": copy(self.sac.actor.state_dict()), "norm": copy(self.norm.state_dict())}
+
+    def load_policy_state(self, state: dict[str, Any]) -> None:
+        self.sac.actor.load_state_dict(state["actor"])
+        self.norm.load_state_dict(state["norm"])
+
 
 class _Rollout:
     """Per-episode record of states, goals and actions for one level."""
@@ -201,6 +210,17 @@ class _AgentBase:
 
     def _after_load(self) -> None:
         pass
+
+    def policy_state(self) -> dict[str, Any]:
+        """Weights-only snapshot of the deterministic policy (no critics, optimisers or buffers)."""
+        return {"levels": [lv.policy_state() for lv in self.levels]}
+
+    def load_policy_state(self, state: dict[str, Any]) -> None:
+        """Act as the snapshot's policy did; critics, buffers and D_g stay as they are."""
+        if len(state["levels"]) != len(self.levels):
+            raise UsageError(f"policy snapshot has {len(state['levels'])} levels, this agent {len(self.levels)}")
+        for lv, s in zip(self.levels, state["levels"]):
+            lv.load_policy_state(s)
 
 
 class FlatAgent(_AgentBase):
@@ -448,6 +468,15 @@ class HierarchicalAgent(_AgentBase):
         self.spec.goal_low, self.spec.goal_high = (np.asarray(b, np.float64) for b in state["goal_bounds"])
         if state.get("subgoals") is not None and self.demos:
             self.set_subgoal_data(build_subgoal_data(self.demos, state["subgoals"], self.spec.reward_fn))
+
+    def policy_state(self) -> dict[str, Any]:
+        out = super().policy_state()
+        out["goal_bounds"] = (self.spec.goal_low.tolist(), self.spec.goal_high.tolist())
+        return out
+
+    def load_policy_state(self, state: dict[str, Any]) -> None:
+        super().load_policy_state(state)
+        self.spec.goal_low, self.spec.goal_high = (np.asarray(b, np.float64) for b in state["goal_bounds"])
 
 
 def make_agent(cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator):

@@ -90,6 +90,8 @@ class TrainConfig:
     eval_episodes: int = _f(50, "test-split episodes per evaluation")
     eval_train_episodes: int = _f(20, "train-split episodes per evaluation")
     final_eval_episodes: int = _f(100, "test-split episodes of the last evaluation")
+    snapshots: bool = _f(True, "save a weights-only policy snapshot (actors, normalisers, subgoal bounds) at every "
+                         "evaluation, snapshots/step_<env_steps>.pt, for `pear report --subgoals` over training")
 
     def sac_config(self) -> SACConfig:
         return SACConfig(hidden=tuple(self.hidden), lr=self.lr, gamma=self.gamma, tau=self.tau, alpha=self.alpha,

@@ -2,9 +2,11 @@
 
 A run folder holds ``config.json`` (the resolved :class:`~pear.presets.TrainConfig`), ``metrics.jsonl``
 (one row per point of the evaluation grid) and ``checkpoint.pt`` (agent, buffers, RNG states, counters),
-written atomically at every evaluation. Episodes start on explicitly chosen train configurations and
-evaluation uses the deterministic actor on fixed configurations, so on CPU a run is a function of its
-config: the same seed gives the same metrics, and ``resume`` after a kill gives the uninterrupted run's.
+written atomically at every evaluation, and (``snapshots``) ``snapshots/step_<env_steps>.pt``, the
+weights-only policy of every evaluation, so pictures can show how the policy changed over training.
+Episodes start on explicitly chosen train configurations and evaluation uses the deterministic actor on
+fixed configurations, so on CPU a run is a function of its config: the same seed gives the same metrics,
+and ``resume`` after a kill gives the uninterrupted run's.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from pear.errors import DataError, UsageError
 from pear.presets import TrainConfig
 from pear.relabel import DemoArrays
 
-CONFIG, METRICS, CHECKPOINT = "config.json", "metrics.jsonl", "checkpoint.pt"
+CONFIG, METRICS, CHECKPOINT, SNAPSHOTS = "config.json", "metrics.jsonl", "checkpoint.pt", "snapshots"
 #: metrics that legitimately differ between otherwise identical runs
 TIMING_KEYS = ("wall_time", "relabel_time", "steps_per_s")
 
@@ -102,6 +104,25 @@ def _atomic_save(obj: Any, path: Path) -> None:
     os.replace(tmp, path)
 
 
+def list_snapshots(run: str | os.PathLike) -> list[tuple[int, Path]]:
+    """(env steps, path) of a run folder's policy snapshots, by env steps; [] for a run without any."""
+    found = []
+    for path in (Path(run) / SNAPSHOTS).glob("step_*.pt"):
+        digits = path.stem[len("step_"):]
+        if digits.isdigit():
+            found.append((int(digits), path))
+    return sorted(found)
+
+
+def load_snapshot(path: str | os.PathLike) -> dict[str, Any]:
+    """A snapshot written by :class:`Trainer`: ``env_steps``, ``step`` (grid point) and ``policy`` (for
+    the agent's ``load_policy_state``)."""
+    try:
+        return torch.load(path, weights_only=True)
+    except Exception as exc:
+        raise DataError(f"cannot read policy snapshot {path}: {exc}") from exc
+
+
 def _write_metrics(path: Path, rows: Sequence[dict]) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text("".join(json.dumps(r) + "\n" for r in rows))
@@ -156,6 +177,12 @@ class Trainer:
         self.agent.relabel_seconds = state["relabel_seconds"]
 
     def save(self) -> None:
+        """After an evaluation: its policy snapshot first (so no checkpoint lacks its snapshots; a run cut
+        in between rewrites the same file on resume), then checkpoint and metrics."""
+        if self.cfg.snapshots:
+            (self.out / SNAPSHOTS).mkdir(exist_ok=True)
+            snap = {"env_steps": self.env_steps, "step": self.metrics[-1]["step"], "policy": self.agent.policy_state()}
+            _atomic_save(snap, self.out / SNAPSHOTS / f"step_{self.env_steps:08d}.pt")
         _atomic_save(self.state_dict(), self.out / CHECKPOINT)
         _write_metrics(self.out / METRICS, self.metrics)
 
