@@ -18,7 +18,7 @@ def register(app: typer.Typer) -> None:
 
 def train(
     algo: str = typer.Option(..., "--algo", help="Algorithm preset: pear-irl, pear-bc, their -no-margin variants, "
-                             "pear-rpl, rpl, hier, hier-neg, hac, hac-demos, hbc, flat, her-bc, bc, dac."),
+                             "pear-rpl, rpl, hier, hier-neg, hac, hac-demos, hbc, flat, her-bc, bc, dac, raps."),
     env: str = typer.Option(..., "--env", help="Environment short name (see `pear envs`)."),
     seed: int = typer.Option(0, "--seed", help="Seed of networks, exploration and sampling."),
     preset: str = typer.Option("cpu", "--preset", help="cpu (learns in minutes on 2 cores) or paper (authors' sizes)."),
