@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Iterable, Sequence
 
 import numpy as np
 
@@ -175,37 +175,82 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path) -> dict[str, 
             "tables": [str(out_dir / "summary.json"), str(out_dir / "summary.md")]}
 
 
-def subgoal_picture(run_dir: str | Path, out: str | Path, *, split: str = "test", index: int = 0,
-                    width: int = 640, height: int = 480) -> dict[str, Any]:
-    """The paper's Fig. 2 for one checkpoint: the scene of configuration (split, index) at its start, with
-    the goal (red), every subgoal the high level proposed in a deterministic episode (blue) and the point
-    the low level reached c steps later (green). Needs a hierarchical run with 3-d goals (maze, pick, bin,
-    hollow) and an OpenGL backend (MUJOCO_GL=osmesa on a CPU machine)."""
-    import matplotlib.image
+def choose_snapshots(available: Sequence[int], requested: Sequence[int] | None = None) -> list[int]:
+    """Env steps of the snapshots to draw. By default the start, middle and end of training: the first
+    snapshot after step 0 (step 0 is the untrained policy), the one nearest the middle and the last. A
+    requested step S picks the first snapshot at or after S: the evaluation of grid point S, which runs at
+    the first episode boundary at or after S."""
+    avail = sorted(available)
+    if not avail:
+        raise DataError("no policy snapshots to choose from")
+    if requested is None:
+        pool = [s for s in avail if s > 0] or avail
+        middle = (pool[0] + pool[-1]) / 2
+        picks = [pool[0], min(pool, key=lambda s: abs(s - middle)), pool[-1]]
+    else:
+        picks = []
+        for step in requested:
+            later = [s for s in avail if s >= step]
+            if not later:
+                raise UsageError(f"no snapshot at or after step {step}; snapshots span steps {avail[0]}..{avail[-1]}")
+            picks.append(later[0])
+    return list(dict.fromkeys(picks))
 
-    import pear.envs
-    from pear.trainer import load_run, rollout
+
+def subgoal_picture(run_dir: str | Path, out: str | Path, *, split: str = "test", index: int = 0,
+                    width: int = 640, height: int = 480, steps: Sequence[int] | None = None) -> dict[str, Any]:
+    """The paper's Fig. 2: a row of panels, one per chosen policy snapshot (:func:`choose_snapshots`; a run
+    without snapshots, from before they existed or with ``snapshots=false``, draws its checkpoint), each
+    the scene of configuration (split, index) at its start with the goal (red), every subgoal the high level
+    proposed in that snapshot's deterministic episode (blue) and the point the low level reached c steps
+    later (green), titled with the env steps and the episode's outcome. Needs a hierarchical run with 3-d
+    goals (maze, pick, bin, hollow) and an OpenGL backend (MUJOCO_GL=osmesa on a CPU machine)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pear.trainer import demo_env_kwargs, list_snapshots, load_run, load_snapshot, make_env, rollout
 
     trainer, cfg = load_run(run_dir)
-    history = getattr(trainer.agent, "history", None)
-    if history is None:
+    agent = trainer.agent
+    if getattr(agent, "history", None) is None:
         raise UsageError(f"{run_dir}: algo {cfg.algo} has no high level, so there are no subgoals to draw")
-    success, nonstationarity, _ = rollout(trainer.eval_env, trainer.agent, split, index, deterministic=True, learn=False)
-    pairs = list(trainer.agent.history)
-    if pairs and np.shape(pairs[0][0]) != (3,):
-        raise UsageError(f"{run_dir}: subgoals of env {cfg.env} are not 3-d positions; no picture")
-    env = pear.envs.make(cfg.env, render_mode="rgb_array", width=width, height=height)
+    snaps = dict(list_snapshots(run_dir))
+    chosen = ([(s, snaps[s]) for s in choose_snapshots(snaps, steps)] if snaps
+              else [(trainer.env_steps, None)])
+    panels = []
+    for env_steps, path in chosen:
+        if path is not None:
+            agent.load_policy_state(load_snapshot(path)["policy"])
+        success, nonstationarity, _ = rollout(trainer.eval_env, agent, split, index, deterministic=True, learn=False)
+        pairs = list(agent.history)
+        if pairs and np.shape(pairs[0][0]) != (3,):
+            raise UsageError(f"{run_dir}: subgoals of env {cfg.env} are not 3-d positions; no picture")
+        panels.append({"env_steps": env_steps, "source": str(path) if path is not None else "checkpoint",
+                       "success": success, "nonstationarity": nonstationarity,
+                       "subgoals": [sg.tolist() for sg, _ in pairs], "reached": [r.tolist() for _, r in pairs]})
+    env = make_env(cfg.env, {**demo_env_kwargs(cfg), "render_mode": "rgb_array", "width": width, "height": height})
+    images = []
     try:
-        env.reset(options={"split": split, "index": index})
-        env.render_markers = ([(sg, (0.1, 0.3, 1.0, 0.9)) for sg, _ in pairs]
-                              + [(reached, (0.1, 0.8, 0.2, 0.9)) for _, reached in pairs])
-        image = env.render()
+        for p in panels:
+            env.reset(options={"split": split, "index": index})
+            env.render_markers = ([(sg, (0.1, 0.3, 1.0, 0.9)) for sg in p["subgoals"]]
+                                  + [(reached, (0.1, 0.8, 0.2, 0.9)) for reached in p["reached"]])
+            images.append(env.render())
     finally:
         env.close()
+    title_px = 40
+    fig, axes = plt.subplots(1, len(images), figsize=(len(images) * width / 100, (height + title_px) / 100),
+                             dpi=100, squeeze=False)
+    for ax, image, p in zip(axes[0], images, panels):
+        ax.imshow(image)
+        ax.set_axis_off()
+        ax.set_title(f"{p['env_steps']:,} env steps: {'success' if p['success'] else 'failure'}", fontsize=11)
+    fig.subplots_adjust(left=0, right=1, bottom=0, top=height / (height + title_px), wspace=0.02)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    matplotlib.image.imsave(out, image)
+    fig.savefig(out)
+    plt.close(fig)
     return {"picture": str(out), "run": str(run_dir), "env": cfg.env, "algo": cfg.algo, "split": split,
-            "index": index, "env_steps": trainer.env_steps, "success": success,
-            "nonstationarity": nonstationarity, "subgoals": [sg.tolist() for sg, _ in pairs],
-            "reached": [r.tolist() for _, r in pairs]}
+            "index": index, "panels": panels}

@@ -17,20 +17,34 @@ def report(
     runs: list[Path] = typer.Argument(..., help="Run folders, or folders containing run folders (searched recursively)."),
     out: Path = typer.Option(Path("results/report"), "--out", "-o", help="Folder for figures and tables."),
     subgoals: bool = typer.Option(False, "--subgoals", help="Also draw each run's proposed subgoals on a test "
-                                  "scene from its checkpoint (hierarchical runs with 3-d goals; needs OSMesa)."),
+                                  "scene, one panel per policy snapshot (hierarchical runs with 3-d goals; needs "
+                                  "OSMesa); a run without snapshots draws its checkpoint."),
     index: int = typer.Option(0, "--index", help="Test configuration used for --subgoals pictures."),
+    snapshot_steps: str = typer.Option("", "--snapshot-steps", metavar="S1,S2,...",
+                                       help="Env steps of the --subgoals panels, e.g. 10000,30000,50000 (each the "
+                                       "first snapshot at or after it); default: start, middle and end of training."),
+    width: int = typer.Option(640, "--width", help="Width of each --subgoals panel in pixels."),
+    height: int = typer.Option(480, "--height", help="Height of each --subgoals panel in pixels (a 40-pixel title "
+                               "row is added)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
 ) -> None:
     """Plot test success (mean line, min-max band over seeds) and non-stationarity per env; write
     summary.json / summary.md with final success mean, range and IQM with a 95% bootstrap CI; with
-    --subgoals, a picture per run of the subgoals its high level proposes (paper Fig. 2)."""
+    --subgoals, a picture per run of the subgoals its high level proposes at the start, middle and end of
+    training (paper Fig. 2)."""
     offscreen_gl()
+    from pear.errors import UsageError
     from pear.report import build_report, find_runs, markdown_table, subgoal_picture
 
+    try:
+        steps = [int(s) for s in snapshot_steps.split(",")] if snapshot_steps.strip() else None
+    except ValueError:
+        raise UsageError(f"--snapshot-steps takes comma-separated env steps, got {snapshot_steps!r}") from None
     result = build_report(runs, out)
     if subgoals:
         result["subgoal_pictures"] = [
-            subgoal_picture(r.path, Path(out) / f"subgoals_{r.env}_{r.algo}_s{r.seed}.png", index=index)
+            subgoal_picture(r.path, Path(out) / f"subgoals_{r.env}_{r.algo}_s{r.seed}.png", index=index,
+                            steps=steps, width=width, height=height)
             for r in find_runs(runs) if (r.path / "checkpoint.pt").exists()]
         result["figures"] += [p["picture"] for p in result["subgoal_pictures"]]
     if as_json:

@@ -58,20 +58,35 @@ def test_report_errors(tmp_path, capsys):
 
 @pytest.mark.skipif(ctypes.util.find_library("OSMesa") is None and "DISPLAY" not in os.environ,
                     reason="no OpenGL backend: install libosmesa6 (MUJOCO_GL=osmesa) to render on CPU")
-def test_subgoal_picture_from_a_real_checkpoint(tmp_path):
+def test_subgoal_picture_over_training_from_snapshots(tmp_path):
+    """Three panels (start, middle, end) from a real tiny run's snapshots; without snapshots, its checkpoint."""
     demos, run_dir, out = tmp_path / "pick.h5", tmp_path / "runs" / "r", tmp_path / "report"
     py = [sys.executable, "-m", "pear_cli"]
-    env = dict(os.environ, MUJOCO_GL="osmesa", PYOPENGL_PLATFORM="osmesa")
+    env = dict(os.environ, MUJOCO_GL="osmesa", PYOPENGL_PLATFORM="osmesa", OMP_NUM_THREADS="1")
     subprocess.run(py + ["collect", "--env", "pick", "-n", "3", "--out", str(demos)], check=True, capture_output=True)
-    subprocess.run(py + ["train", "--algo", "pear-bc", "--env", "pick", "--steps", "200", "--demos", str(demos),
-                         "--out", str(run_dir), "--set", "eval_every=100", "--set", "eval_episodes=2",
-                         "--set", "eval_train_episodes=1", "--set", "final_eval_episodes=2"],
-                   check=True, capture_output=True)
-    proc = subprocess.run(py + ["report", str(run_dir), "--out", str(out), "--subgoals", "--json"], check=True,
-                          capture_output=True, text=True, env=env)
+    subprocess.run(py + ["train", "--algo", "pear-bc", "--env", "pick", "--steps", "150", "--demos", str(demos),
+                         "--out", str(run_dir), "--set", "eval_every=50", "--set", "eval_episodes=1",
+                         "--set", "eval_train_episodes=1", "--set", "final_eval_episodes=1",
+                         "--set", "updates_per_episode=2", "--set", "hidden=64,64"],
+                   check=True, capture_output=True, env=env)
+    snapshots = sorted(p.name for p in (run_dir / "snapshots").iterdir())
+    assert len(snapshots) == 4 and snapshots[0] == "step_00000000.pt"  # steps 0, 50, 100 and the final row
+    report = py + ["report", str(run_dir), "--out", str(out), "--subgoals", "--json", "--width", "160", "--height", "120"]
+    proc = subprocess.run(report, check=True, capture_output=True, text=True, env=env)
     (pic,) = json.loads(proc.stdout)["subgoal_pictures"]
-    assert len(pic["subgoals"]) == 7 and all(len(s) == 3 for s in pic["subgoals"])  # 49 steps / c = 7
+    steps = [int(p.name[5:13]) for p in sorted((run_dir / "snapshots").iterdir())]
+    assert [p["env_steps"] for p in pic["panels"]] == steps[1:]  # first after 0, middle, last
+    for panel in pic["panels"]:
+        assert len(panel["subgoals"]) == 7 and all(len(s) == 3 for s in panel["subgoals"])  # 49 steps / c = 7
+        assert isinstance(panel["success"], bool) and panel["source"].endswith(".pt")
     import matplotlib.image
 
     img = matplotlib.image.imread(pic["picture"])
-    assert img.shape[:2] == (480, 640) and np.std(img[..., :3]) > 0.02
+    assert img.shape[:2] == (120 + 40, 3 * 160) and np.std(img[..., :3]) > 0.02
+
+    for p in (run_dir / "snapshots").iterdir():  # an old run: only the checkpoint
+        p.unlink()
+    proc = subprocess.run(report, check=True, capture_output=True, text=True, env=env)
+    (pic,) = json.loads(proc.stdout)["subgoal_pictures"]
+    assert [(p["env_steps"], p["source"]) for p in pic["panels"]] == [(steps[-1], "checkpoint")]
+    assert matplotlib.image.imread(pic["picture"]).shape[:2] == (160, 160)
