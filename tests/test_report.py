@@ -48,12 +48,13 @@ def test_summary_over_seeds_and_report_files(tmp_path, capsys):
 
 def test_report_errors(tmp_path, capsys):
     assert run(["report", str(tmp_path / "missing")]) == 2
+    assert run(["report", str(tmp_path), "--subgoals", "--snapshot-steps", "10k,20k"]) == 2
     (tmp_path / "bad").mkdir()
     (tmp_path / "bad" / "config.json").write_text("{}")
     (tmp_path / "bad" / "metrics.jsonl").write_text("{not json\n")
     assert run(["report", str(tmp_path / "bad")]) == 3
     lines = capsys.readouterr().err.strip().splitlines()
-    assert len(lines) == 2 and all(line.startswith("error: ") for line in lines)
+    assert len(lines) == 3 and all(line.startswith("error: ") for line in lines)
 
 
 @pytest.mark.skipif(ctypes.util.find_library("OSMesa") is None and "DISPLAY" not in os.environ,
