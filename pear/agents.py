@@ -396,22 +396,22 @@ class HierarchicalAgent(_AgentBase):
         """
         low, demos = self.low, self.demos
         prev = self.cfg.relabel_action == "prev"
-        starts = np.cumsum([0] + [len(d) - 1 for d in demos])
+        starts = np.cumsum([0] + [len(d) - 1 for d in demos])  # first transition of each demo
+        states = np.cumsum([0] + [len(d) for d in demos])       # first state of each demo
+        obs_all, ag_all = np.concatenate([d.obs for d in demos]), np.concatenate([d.ag for d in demos])
         with torch.no_grad():
             a_prev = (low.mean_action(low.inputs(np.concatenate([d.obs[:-1] for d in demos]),
                                                  np.concatenate([d.ag[1:] for d in demos]))) if prev else None)
 
         def score_many(requests: list[tuple[int, int, np.ndarray]]) -> list[np.ndarray]:
-            obs = np.concatenate([np.repeat(demos[d].obs[init][None], len(c), 0) for d, init, c in requests])
-            goal = np.concatenate([demos[d].ag[c] for d, _, c in requests])
+            d, init = np.array([r[0] for r in requests]), np.array([r[1] for r in requests])
+            counts = np.array([len(r[2]) for r in requests])
+            cand = np.concatenate([r[2] for r in requests])
+            x = low.inputs(obs_all[np.repeat(states[d] + init, counts)], ag_all[np.repeat(states[d], counts) + cand])
             with torch.no_grad():
-                x = low.inputs(obs, goal)
-                if prev:
-                    a = a_prev[torch.from_numpy(np.concatenate([starts[d] + c - 1 for d, _, c in requests]))]
-                else:
-                    a = low.mean_action(x)
+                a = a_prev[torch.from_numpy(np.repeat(starts[d], counts) + cand - 1)] if prev else low.mean_action(x)
                 q = low.sac.q_values(x, a).numpy()
-            return np.split(q, np.cumsum([len(c) for _, _, c in requests])[:-1])
+            return np.split(q, np.cumsum(counts)[:-1])
 
         return score_many
 

@@ -23,7 +23,7 @@ Switches of SPEC §4 and where they live:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Generator, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -45,34 +45,30 @@ def _check(length: int, choose: str, max_window: int | None) -> None:
         raise UsageError(f"a demo needs at least 2 states to relabel, got {length}")
 
 
-def _selection(length: int, q_thresh: float, normalize: bool, choose: str,
-               max_window: int | None) -> Generator[np.ndarray, np.ndarray, list[int]]:
-    """The rule of Algorithm 1 as a coroutine: yields the candidates of each segment, receives their
-    scores, returns the subgoal indices. One implementation serves the per-demo and the lockstep drivers."""
-    subgoals: list[int] = []
-    init = 0
-    while init < length - 1:
-        stop = length if max_window is None else min(length, init + 1 + max_window)
-        candidates = np.arange(init + 1, stop)
-        values = np.asarray((yield candidates), dtype=np.float64).reshape(-1)
-        if values.shape[0] != candidates.shape[0]:
-            raise UsageError(f"score returned {values.shape[0]} values for {candidates.shape[0]} candidates")
-        if normalize:
-            lo, span = values.min(), values.max() - values.min()
-            # spans at float-rounding level (e.g. identical idle states at a demo's end) carry no ranking
-            flat = span <= SPAN_TOL * (1.0 + np.abs(values).max())
-            values = np.full_like(values, 100.0) if flat else (values - lo) / span * 100.0
-        failing = np.flatnonzero(values < q_thresh)
-        if failing.size == 0:
-            sub = int(candidates[-1])
-        elif failing[0] == 0:
-            sub = int(candidates[0])
-        else:
-            k = int(failing[0])
-            sub = int(candidates[k - 1] if choose == "last_reachable" else candidates[k])
-        subgoals.append(sub)
-        init = sub
-    return subgoals
+def _choose(values: list[np.ndarray], counts: np.ndarray, q_thresh: float, normalize: bool,
+            choose: str) -> np.ndarray:
+    """The rule of Algorithm 1 for one round of open segments at once: the offset of each segment's
+    subgoal among its candidates. ``values[r]`` are the ``counts[r]`` scores of segment r; padded to one
+    (rows, max count) array so normalising, thresholding and choosing are a few numpy calls per round."""
+    for v, n in zip(values, counts):
+        if np.shape(v)[0] != n:
+            raise UsageError(f"score returned {np.shape(v)[0]} values for {n} candidates")
+    rows = len(counts)
+    width = int(counts.max())
+    valid = np.arange(width)[None, :] < counts[:, None]
+    v = np.zeros((rows, width))
+    v[valid] = np.concatenate([np.asarray(x, dtype=np.float64).reshape(-1) for x in values])
+    if normalize:
+        lo = np.where(valid, v, np.inf).min(1, keepdims=True)
+        hi = np.where(valid, v, -np.inf).max(1, keepdims=True)
+        span = hi - lo
+        # spans at float-rounding level (e.g. identical idle states at a demo's end) carry no ranking
+        flat = span <= SPAN_TOL * (1.0 + np.where(valid, np.abs(v), 0.0).max(1, keepdims=True))
+        v = np.where(flat, 100.0, (v - lo) / np.where(flat, 1.0, span) * 100.0)
+    failing = (v < q_thresh) & valid
+    first = failing.argmax(1)
+    late = first - 1 if choose == "last_reachable" else first
+    return np.where(~failing.any(1), counts - 1, np.where(first == 0, 0, late))
 
 
 def adaptive_subgoals(score: Score, length: int, q_thresh: float, *, normalize: bool = True,
@@ -84,14 +80,9 @@ def adaptive_subgoals(score: Score, length: int, q_thresh: float, *, normalize: 
     is the candidate before it (``"last_reachable"``) or that candidate (``"first_failing"``); if the
     first candidate already fails the subgoal is ``init+1``; if none fails, the last candidate.
     """
-    _check(length, choose, max_window)
-    sel = _selection(length, q_thresh, normalize, choose, max_window)
-    candidates = next(sel)
-    try:
-        while True:
-            candidates = sel.send(score(int(candidates[0]) - 1, candidates))
-    except StopIteration as done:
-        return done.value
+    many = lambda requests: [score(init, c) for _, init, c in requests]
+    return adaptive_subgoals_many(many, [length], q_thresh, normalize=normalize, choose=choose,
+                                  max_window=max_window)[0]
 
 
 def adaptive_subgoals_many(score_many: ManyScore, lengths: Sequence[int], q_thresh: float, *, normalize: bool = True,
@@ -101,20 +92,19 @@ def adaptive_subgoals_many(score_many: ManyScore, lengths: Sequence[int], q_thre
     a whole re-population costs one batched critic call per round instead of one per (demo, segment)."""
     for n in lengths:
         _check(n, choose, max_window)
-    sels = {d: _selection(n, q_thresh, normalize, choose, max_window) for d, n in enumerate(lengths)}
-    pending = {d: next(sel) for d, sel in sels.items()}
-    out: dict[int, list[int]] = {}
-    while pending:
-        requests = [(d, int(c[0]) - 1, c) for d, c in pending.items()]
-        values = score_many(requests)
-        nxt = {}
-        for (d, _, _), v in zip(requests, values):
-            try:
-                nxt[d] = sels[d].send(v)
-            except StopIteration as done:
-                out[d] = done.value
-        pending = nxt
-    return [out[d] for d in range(len(lengths))]
+    lengths_ = np.asarray(lengths, dtype=np.int64)
+    init = np.zeros(len(lengths_), dtype=np.int64)
+    out: list[list[int]] = [[] for _ in lengths_]
+    open_ = np.flatnonzero(init < lengths_ - 1)
+    while open_.size:
+        stop = lengths_[open_] if max_window is None else np.minimum(lengths_[open_], init[open_] + 1 + max_window)
+        requests = [(int(d), int(i), np.arange(i + 1, e)) for d, i, e in zip(open_, init[open_], stop)]
+        offset = _choose(score_many(requests), stop - init[open_] - 1, q_thresh, normalize, choose)
+        init[open_] += 1 + offset
+        for d in open_:
+            out[d].append(int(init[d]))
+        open_ = open_[init[open_] < lengths_[open_] - 1]
+    return out
 
 
 def fixed_window_subgoals(length: int, k: int) -> list[int]:
