@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# The issue-5 learning runs: cpu preset, seed 0, PEAR-BC and PEAR-IRL on pick and maze, one at a time with
-# one torch thread (the machine is shared). Demos are collected first when missing. Each run's metrics.jsonl
-# and config.json are copied to results/<algo>-<env>-s0/; `pear report` (or bench/plot_results.py) draws them.
+# The issue-5 learning runs: cpu preset, seed 0, PEAR-BC and PEAR-IRL on pick and maze (the default env:
+# random maze goals), and on maze with the authors' fixed start and goal corners (goal_mode=fixed, the
+# setting of the reference curves in SPEC §6), one torch thread each. Demos are collected first when missing;
+# training reads the env options from the demo file. Each run's metrics.jsonl and config.json are copied
+# to results/<run>/; `pear report results --out results/report` draws them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export OMP_NUM_THREADS=1
@@ -9,12 +11,17 @@ PEAR=${PEAR:-.venv/bin/pear}
 for env in pick maze; do
   [ -f "data/${env}_demos.h5" ] || $PEAR collect --env "$env" --episodes 100 --out "data/${env}_demos.h5" --seed 0
 done
-for run in "pear-bc pick" "pear-bc maze" "pear-irl pick" "pear-irl maze"; do
+[ -f data/maze_fixed_demos.h5 ] || $PEAR collect --env maze --episodes 100 --set goal_mode=fixed \
+    --out data/maze_fixed_demos.h5 --seed 0
+# algo env demo-file run-name
+for run in "pear-bc pick pick pear-bc-pick-s0" "pear-bc maze maze pear-bc-maze-s0" \
+           "pear-irl pick pick pear-irl-pick-s0" "pear-irl maze maze pear-irl-maze-s0" \
+           "pear-bc maze maze_fixed pear-bc-maze-fixed-s0" "pear-irl maze maze_fixed pear-irl-maze-fixed-s0"; do
   set -- $run
-  out="runs/$1-$2-s0"
+  out="runs/$4"
   if [ -f "$out/checkpoint.pt" ]; then resume=--resume; else resume=; fi
-  /usr/bin/time -f "$1 $2: %e s" $PEAR train --algo "$1" --env "$2" --seed 0 --preset cpu \
-      --demos "data/$2_demos.h5" --out "$out" $resume
-  mkdir -p "results/$1-$2-s0"
-  cp "$out/metrics.jsonl" "$out/config.json" "results/$1-$2-s0/"
+  /usr/bin/time -f "$4: %e s" $PEAR train --algo "$1" --env "$2" --seed 0 --preset cpu \
+      --demos "data/$3_demos.h5" --out "$out" $resume
+  mkdir -p "results/$4"
+  cp "$out/metrics.jsonl" "$out/config.json" "results/$4/"
 done
