@@ -1,8 +1,9 @@
 """Plots and tables over run folders: success curves (mean and range over seeds), final-success tables
 with an IQM and its bootstrap confidence interval, non-stationarity curves, subgoal pictures.
 
-A run folder is what ``pear train`` writes: ``config.json`` (with ``algo``, ``env``, ``seed``) and
-``metrics.jsonl`` (one row per point of the evaluation grid, ``env_steps`` and ``test_success`` at least).
+A run folder is what ``pear train`` writes: ``config.json`` (with ``algo``, ``env``, ``seed``),
+``metrics.jsonl`` (one row per point of the evaluation grid, ``env_steps`` and ``test_success`` at least)
+and ``env.json`` (the env options from the demo file; optional, older runs lack it).
 """
 
 from __future__ import annotations
@@ -51,7 +52,20 @@ def load_run(path: str | Path) -> Run:
         raise DataError(f"{path}: unreadable JSON ({exc})") from None
     if not rows:
         raise DataError(f"{met_file} holds no evaluation rows")
-    return Run(path, str(cfg.get("env")), str(cfg.get("algo")), int(cfg.get("seed", 0)), rows)
+    return Run(path, env_label(path, str(cfg.get("env"))), str(cfg.get("algo")), int(cfg.get("seed", 0)), rows)
+
+
+def env_label(path: Path, env: str) -> str:
+    """The env name, with the run's env options when it had any (``maze+goal_mode=fixed``), so that runs
+    on different variants of one env are never pooled as seeds of the same curve."""
+    env_file = path / "env.json"
+    if not env_file.exists():
+        return env
+    try:
+        kwargs = json.loads(env_file.read_text()).get("env_kwargs") or {}
+    except (json.JSONDecodeError, AttributeError) as exc:
+        raise DataError(f"{env_file}: unreadable ({exc})") from None
+    return "+".join([env, *(f"{k}={v}" for k, v in sorted(kwargs.items()))])
 
 
 def find_runs(roots: Iterable[str | Path]) -> list[Run]:

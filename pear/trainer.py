@@ -27,6 +27,8 @@ from pear.presets import TrainConfig
 from pear.relabel import DemoArrays
 
 CONFIG, METRICS, CHECKPOINT, SNAPSHOTS = "config.json", "metrics.jsonl", "checkpoint.pt", "snapshots"
+#: the env options the run trained and evaluated with (from the demo file), for reports to tell variants apart
+ENV_FILE = "env.json"
 #: metrics that legitimately differ between otherwise identical runs
 TIMING_KEYS = ("wall_time", "relabel_time", "steps_per_s")
 
@@ -138,7 +140,7 @@ class Trainer:
         torch.set_num_threads(cfg.threads)
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
-        env_kwargs = demo_env_kwargs(cfg) if env_factory is None else {}
+        self.env_kwargs = env_kwargs = demo_env_kwargs(cfg) if env_factory is None else {}
         factory = env_factory or (lambda: make_env(cfg.env, env_kwargs))
         if cfg.primitives:  # raps: one agent step is one primitive, in training and evaluation
             if cfg.il != "none":
@@ -222,6 +224,7 @@ class Trainer:
         cfg = self.cfg
         self.out.mkdir(parents=True, exist_ok=True)
         (self.out / CONFIG).write_text(cfg.to_json())
+        (self.out / ENV_FILE).write_text(json.dumps({"env": cfg.env, "env_kwargs": self.env_kwargs}, sort_keys=True))
         t0 = time.perf_counter() - self.wall
         p = cfg.repopulate_every
         while True:

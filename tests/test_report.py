@@ -46,6 +46,19 @@ def test_summary_over_seeds_and_report_files(tmp_path, capsys):
     assert "pear-irl" in (out / "summary.md").read_text()
 
 
+def test_env_variants_are_separate_curves(tmp_path):
+    """Runs of one env with different env options (env.json) are never pooled as seeds of one curve."""
+    make_run(tmp_path / "runs", "maze", "pear-bc", 0, [0.1, 0.2])
+    make_run(tmp_path / "runs", "maze_fixed", "pear-bc", 0, [0.3, 0.4])
+    fixed = tmp_path / "runs" / "maze_fixed-pear-bc-s0"
+    (fixed / "config.json").write_text(json.dumps({"env": "maze", "algo": "pear-bc", "seed": 0}))
+    (fixed / "env.json").write_text(json.dumps({"env": "maze", "env_kwargs": {"goal_mode": "fixed"}}))
+    rows = {r["env"]: r for r in summary(find_runs([tmp_path / "runs"]))}
+    assert set(rows) == {"maze", "maze+goal_mode=fixed"}
+    assert rows["maze"]["n"] == rows["maze+goal_mode=fixed"]["n"] == 1
+    assert rows["maze+goal_mode=fixed"]["mean"] == pytest.approx(0.4)
+
+
 def test_report_errors(tmp_path, capsys):
     assert run(["report", str(tmp_path / "missing")]) == 2
     assert run(["report", str(tmp_path), "--subgoals", "--snapshot-steps", "10k,20k"]) == 2

@@ -108,6 +108,7 @@ def test_cli_train_eval_relabel(algo, demos, tmp_path):
     assert rows[-1]["env_steps"] == 300
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["algo"] == algo and cfg["hidden"] == [32, 32]
+    assert json.loads((run / "env.json").read_text()) == {"env": ENV, "env_kwargs": {}}
     # a second train into the same folder needs --resume; with it, the finished run has nothing to do
     assert cli(argv) == 2
     assert cli(argv + ["--resume"]) == 0
