@@ -1,0 +1,82 @@
+"""How precisely does each imitation term fit the expert's low-level actions? (results/README.md, PEAR-IRL)
+
+Offline, no RL and no environment: the low-level inputs [observation, achieved goal c steps later] of the
+first 90 train demos of a file, normalised with their own statistics; a tanh-Gaussian actor (2x256)
+trained by the project's BCTerm or GAILTerm alone on batches of expert rows; squared action error of the
+deterministic action on the held-out last 10 demos. Usage:
+
+    python bench/il_precision.py data/pick_demos.h5 --c 7 --updates 3000 --batch 32 --gp 0 10
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import types
+
+import numpy as np
+import torch
+
+from pear.data.hdf5 import read_demos
+from pear.regularizers import BCTerm, GAILTerm
+from pear.relabel import DemoArrays
+from pear.sac import Actor
+
+
+def rows(demos: list[DemoArrays], c: int) -> tuple[np.ndarray, np.ndarray]:
+    x, a = [], []
+    for d in demos:
+        n = len(d.actions)
+        x += [np.concatenate([d.obs[t], d.ag[min(t + c, n)]]) for t in range(n)]
+        a += list(d.actions)
+    return np.asarray(x, np.float32), np.asarray(a, np.float32)
+
+
+def fit(term_name: str, x: torch.Tensor, a: torch.Tensor, updates: int, batch: int, gp: float, seed: int):
+    """Train an actor with one IL term; returns (actor, seconds)."""
+    torch.manual_seed(seed)
+    actor = Actor(x.shape[1], a.shape[1], (256, 256))
+    opt = torch.optim.Adam(actor.parameters(), lr=1e-3)
+    term = BCTerm(1.0) if term_name == "bc" else GAILTerm(x.shape[1], a.shape[1], (256, 256), 1.0, 1e-3, gp=gp)
+    gen = torch.Generator().manual_seed(seed)
+    t0 = time.perf_counter()
+    for _ in range(updates):
+        idx = torch.randint(len(x), (batch,), generator=gen)
+        pi, _, pi_mean = actor(x[idx])
+        ctx = types.SimpleNamespace(batch={"x": x[idx], "a": a[idx], "expert": torch.ones(batch)}, pi=pi,
+                                    pi_mean=pi_mean)
+        loss, _ = term.loss(ctx)
+        for o in (opt, term.optimizer):
+            if o is not None:
+                o.zero_grad()
+        loss.backward()
+        for o in (opt, term.optimizer):
+            if o is not None:
+                o.step()
+    return actor, time.perf_counter() - t0
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("demos", help="HDF5 demo file")
+    p.add_argument("--c", type=int, default=7, help="subgoal lookahead in steps (the env's c)")
+    p.add_argument("--updates", type=int, default=3000, help="gradient steps per term")
+    p.add_argument("--batch", type=int, default=32, help="expert rows per step (cpu preset: 32)")
+    p.add_argument("--gp", type=float, nargs="*", default=[0.0, 10.0], help="GAIL gradient-penalty weights to try")
+    p.add_argument("--seed", type=int, default=0, help="seed of the networks and batches")
+    args = p.parse_args()
+    torch.set_num_threads(1)
+    demos = [DemoArrays.from_episode(e) for e in read_demos(args.demos, split="train") if e.success]
+    (xtr, atr), (xte, ate) = rows(demos[:90], args.c), rows(demos[90:], args.c)
+    mu, sd = xtr.mean(0), xtr.std(0) + 1e-2
+    xtr, xte = (np.clip((v - mu) / sd, -5, 5) for v in (xtr, xte))
+    xtr, atr, xte, ate = map(torch.from_numpy, (xtr, atr, xte, ate))
+    print(f"{len(xtr)} train rows, {len(xte)} held-out rows, action variance {ate.var(0).sum():.3f}")
+    for name, gp in [("bc", 0.0)] + [("gail", g) for g in args.gp]:
+        actor, secs = fit(name, xtr, atr, args.updates, args.batch, gp, args.seed)
+        mse = (actor.act(xte, True) - ate).square().sum(-1).mean().item()
+        print(f"{name:5s} gp={gp:<5g} held-out squared error {mse:.4f}  ({secs:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
