@@ -29,9 +29,9 @@ def main() -> None:
     if cfg.env != "maze" or not hasattr(agent, "history"):
         raise SystemExit(f"{args.run}: needs a hierarchical maze run")
 
-    def room(xy: np.ndarray) -> tuple[int, int]:
-        i, j = env.cell_of(xy)
-        return int(i > env.config_vector[0]), int(j > env.config_vector[1])
+    def room(cell: tuple[int, int]) -> tuple[int, int]:
+        layout = env.layout()
+        return int(cell[0] > layout["wall_col"]), int(cell[1] > layout["wall_row"])
 
     for split in ("train", "test"):
         succ, reach, in_wall, goal_room = [], [], [], []
@@ -42,7 +42,7 @@ def main() -> None:
             in_wall.append(np.mean(~env.is_free(sub[:, :2])))
             succ.append(ok)
             if not ok:
-                goal_room.append(room(got[-1][:2]) == room(env.unwrapped._goal[:2]))
+                goal_room.append(room(env.cell_of(got[-1][:2])) == room(env.layout()["goal"]))
         print(f"{split}: success {np.mean(succ):.2f}, subgoal reached {np.mean(reach):.2f}, "
               f"subgoals in walls {np.mean(in_wall):.2f}, failures ending in the goal's room "
               f"{sum(goal_room)} of {len(goal_room)}")
