@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The issue-5 learning runs: cpu preset, seed 0, PEAR-BC and PEAR-IRL on pick and maze (the default env:
+# The issue-5 learning runs: cpu preset, seed 0 (and 1 on the default maze), PEAR-BC and PEAR-IRL on pick and maze (the default env:
 # random maze goals), and on maze with the authors' fixed start and goal corners (goal_mode=fixed, the
 # setting of the reference curves in SPEC §6), one torch thread each. Demos are collected first when missing;
 # training reads the env options from the demo file. Each run's metrics.jsonl and config.json are copied
