@@ -224,7 +224,7 @@ def subgoal_picture(run_dir: str | Path, out: str | Path, *, split: str = "test"
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from pear.trainer import demo_env_kwargs, list_snapshots, load_run, load_snapshot, make_env, rollout
+    from pear.trainer import list_snapshots, load_run, load_snapshot, make_env, rollout
 
     trainer, cfg = load_run(run_dir)
     agent = trainer.agent
@@ -244,7 +244,7 @@ def subgoal_picture(run_dir: str | Path, out: str | Path, *, split: str = "test"
         panels.append({"env_steps": env_steps, "source": str(path) if path is not None else "checkpoint",
                        "success": success, "nonstationarity": nonstationarity,
                        "subgoals": [sg.tolist() for sg, _ in pairs], "reached": [r.tolist() for _, r in pairs]})
-    env = make_env(cfg.env, {**demo_env_kwargs(cfg), "render_mode": "rgb_array", "width": width, "height": height})
+    env = make_env(cfg.env, {**trainer.env_kwargs, "render_mode": "rgb_array", "width": width, "height": height})
     images = []
     try:
         for p in panels:
