@@ -54,6 +54,14 @@ def _toward(p: np.ndarray, target: np.ndarray, scale: float) -> np.ndarray:
     return v / max(1.0, float(np.max(np.abs(v))))
 
 
+def _go_to_target(name: str, args: np.ndarray, p: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Target of ``move_to`` (args scaled into the box [low, high]) or ``move_by`` (p moved by up to MOVE_BY
+    per axis, kept in the box): the go-to primitives Fetch and the maze share."""
+    if name == "move_to":
+        return low + (args + 1.0) * 0.5 * (high - low)
+    return np.clip(p + MOVE_BY * args, low, high)
+
+
 class _FetchPrimitives:
     """Go-to (absolute or relative) and gripper primitives over Fetch's mocap control."""
 
@@ -68,10 +76,8 @@ class _FetchPrimitives:
 
     def begin(self, name: str, args: np.ndarray) -> None:
         p = self.env.gripper_position()
-        if name == "move_to":
-            self.target = self.low + (args + 1.0) * 0.5 * (self.high - self.low)
-        elif name == "move_by":
-            self.target = np.clip(p + MOVE_BY * args, self.low, self.high)
+        if name in ("move_to", "move_by"):
+            self.target = _go_to_target(name, args, p, self.low, self.high)
         else:
             self.target, self.grip = p, (1.0 if name == "open" else -1.0)
 
@@ -92,11 +98,7 @@ class _MazePrimitives:
         pass
 
     def begin(self, name: str, args: np.ndarray) -> None:
-        p = self.env.gripper_pos()[:2]
-        if name == "move_to":
-            self.target = self.low + (args + 1.0) * 0.5 * (self.high - self.low)
-        else:
-            self.target = np.clip(p + MOVE_BY * args, self.low, self.high)
+        self.target = _go_to_target(name, args, self.env.gripper_pos()[:2], self.low, self.high)
 
     def action(self) -> np.ndarray:
         return np.append(_toward(self.env.gripper_pos()[:2], self.target, self.env.action_scale), [0.0, 0.0])
