@@ -14,6 +14,7 @@ import numpy as np
 from gymnasium import spaces
 
 from pear.data.hdf5 import DemoWriter, Episode
+from pear.trainer import TIMING_KEYS
 
 
 class PointMassEnv(gym.Env):
@@ -98,3 +99,8 @@ def write_demos(path: Path, n: int = 20) -> Path:
 
 
 ENV = "pointmass:PointMassEnv"
+
+
+def strip_timing(rows: list[dict]) -> list[dict]:
+    """Metrics rows without the keys that differ between otherwise identical runs (wall times)."""
+    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows]

@@ -8,9 +8,9 @@ import torch
 
 from pear.errors import UsageError
 from pear.presets import resolve
-from pear.trainer import TIMING_KEYS, Trainer, rollout
+from pear.trainer import Trainer, rollout
 
-from pointmass import ENV
+from pointmass import ENV, strip_timing
 
 SMALL = {"steps": 300, "eval_every": 150, "eval_episodes": 4, "eval_train_episodes": 2, "final_eval_episodes": 4,
          "hidden": (32, 32), "batch_size": 32, "updates_per_episode": 3}
@@ -18,10 +18,6 @@ SMALL = {"steps": 300, "eval_every": 150, "eval_episodes": 4, "eval_train_episod
 
 def _trainer(tmp_path, **over) -> Trainer:
     return Trainer(resolve("hac", ENV, "cpu", {**SMALL, "demos": "", **over}), tmp_path)
-
-
-def _strip(rows):
-    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows]
 
 
 @pytest.mark.parametrize("hindsight", [True, False])
@@ -126,7 +122,7 @@ def test_hac_same_seed_same_metrics(tmp_path):
     a = _trainer(tmp_path / "a").run()
     b = _trainer(tmp_path / "b").run()
     c = _trainer(tmp_path / "c", seed=1).run()
-    assert _strip(a) == _strip(b) and _strip(a) != _strip(c)
+    assert strip_timing(a) == strip_timing(b) and strip_timing(a) != strip_timing(c)
 
 
 def test_hac_resume_equals_uninterrupted(tmp_path):
@@ -143,4 +139,4 @@ def test_hac_resume_equals_uninterrupted(tmp_path):
         _trainer(tmp_path / "cut", steps=450).run(killer)
     t = _trainer(tmp_path / "cut", steps=450)
     assert t.resume() and t.agent.high.buffer.fixed.any()
-    assert _strip(t.run()) == _strip(full)
+    assert strip_timing(t.run()) == strip_timing(full)

@@ -12,9 +12,9 @@ import torch
 from pear.errors import UsageError
 from pear.presets import resolve
 from pear.report import choose_snapshots
-from pear.trainer import SNAPSHOTS, TIMING_KEYS, Trainer, evaluate, list_snapshots, load_snapshot
+from pear.trainer import SNAPSHOTS, Trainer, evaluate, list_snapshots, load_snapshot
 
-from pointmass import ENV, write_demos
+from pointmass import ENV, strip_timing, write_demos
 
 SMALL = {"steps": 300, "eval_every": 100, "eval_episodes": 4, "eval_train_episodes": 1, "final_eval_episodes": 4,
          "repopulate_every": 150, "hidden": (32, 32), "batch_size": 32, "updates_per_episode": 3, "n_demos": 8}
@@ -24,10 +24,6 @@ G = np.random.default_rng(1).standard_normal((7, 2))
 
 def _cfg(demos: Path, **over):
     return resolve("pear-irl", ENV, "cpu", {**SMALL, "demos": str(demos), **over})
-
-
-def _strip(rows):
-    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows]
 
 
 def _actions(agent) -> list[np.ndarray]:
@@ -70,7 +66,7 @@ def test_a_snapshot_at_every_evaluation_reproduces_that_policy(run, demos, tmp_p
 def test_switched_off_no_snapshots_same_metrics(run, demos, tmp_path):
     rows = Trainer(_cfg(demos, snapshots=False), tmp_path / "off").run()
     assert not (tmp_path / "off" / SNAPSHOTS).exists() and list_snapshots(tmp_path / "off") == []
-    assert _strip(rows) == _strip(run[1].metrics)
+    assert strip_timing(rows) == strip_timing(run[1].metrics)
 
 
 class _Kill(Exception):

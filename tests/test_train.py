@@ -16,10 +16,10 @@ import pytest
 import torch
 
 from pear.presets import ALGOS, resolve
-from pear.trainer import CHECKPOINT, METRICS, TIMING_KEYS, Trainer
+from pear.trainer import CHECKPOINT, METRICS, Trainer
 from pear_cli.app import run as cli
 
-from pointmass import ENV, write_demos
+from pointmass import ENV, strip_timing, write_demos
 
 SMALL = {"steps": 300, "eval_every": 150, "eval_episodes": 4, "eval_train_episodes": 2, "final_eval_episodes": 4,
          "repopulate_every": 150, "hidden": (32, 32), "batch_size": 32, "updates_per_episode": 3, "n_demos": 8}
@@ -33,10 +33,6 @@ def demos(tmp_path_factory) -> Path:
 def _cfg(algo: str, demos: Path, **over):
     needs_demos = ALGOS[algo].get("il", "irl") != "none" or ALGOS[algo].get("relabel", "adaptive") != "none"
     return resolve(algo, ENV, "cpu", {**SMALL, "demos": str(demos) if needs_demos else "", **over})
-
-
-def _strip(rows):
-    return [{k: v for k, v in r.items() if k not in TIMING_KEYS} for r in rows]
 
 
 @pytest.mark.parametrize("algo", [
@@ -70,8 +66,8 @@ def test_same_seed_same_metrics_other_seed_differs(demos, tmp_path):
     a = Trainer(_cfg("pear-irl", demos), tmp_path / "a").run()
     b = Trainer(_cfg("pear-irl", demos), tmp_path / "b").run()
     c = Trainer(_cfg("pear-irl", demos, seed=1), tmp_path / "c").run()
-    assert _strip(a) == _strip(b)
-    assert _strip(a) != _strip(c)
+    assert strip_timing(a) == strip_timing(b)
+    assert strip_timing(a) != strip_timing(c)
 
 
 class _Kill(Exception):
@@ -92,7 +88,7 @@ def test_resume_after_interruption_equals_uninterrupted(algo, demos, tmp_path):
     assert len(saved) == 2
     t = Trainer(cfg, tmp_path / "cut")
     assert t.resume()
-    assert _strip(t.run()) == _strip(full)
+    assert strip_timing(t.run()) == strip_timing(full)
 
 
 def _sets(over: dict) -> list[str]:
@@ -146,7 +142,7 @@ def test_resume_after_kill_9_equals_uninterrupted(demos, tmp_path):
     proc.wait()
     assert cli(argv[3:] + ["--resume"]) == 0
     resumed = [json.loads(line) for line in (run / METRICS).read_text().splitlines()]
-    assert _strip(resumed) == _strip(full)
+    assert strip_timing(resumed) == strip_timing(full)
 
 
 def test_checkpoint_load_reproduces_policy(demos, tmp_path):
