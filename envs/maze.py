@@ -25,9 +25,13 @@ opposite corners, always in diagonal rooms. The configuration vector is
 At reset the arm is put at rest over the start cell: from a home pose it follows the mocap for
 ``SETTLE_STEPS`` physics steps with all walls off (a pure function of the start cell, cached per cell).
 
-Observation (124): grip-site xyz (3) + the wall grid (121, 1 = wall). Achieved goal: grip-site xyz.
-Grid convention: ``wall_grid()[i, j]`` is cell column ``i`` (along x) and row ``j`` (along y); the
-observation holds it flattened in C order (``i * H + j``).
+Observation, ``obs_mode="grid"`` (default, the paper's and authors' [p, M], 124): grip-site xyz (3) + the
+wall grid (121, 1 = wall). Grid convention: ``wall_grid()[i, j]`` is cell column ``i`` (along x) and row
+``j`` (along y); the observation holds it flattened in C order (``i * H + j``). ``obs_mode="gates"`` (11):
+grip-site xyz + the world xy of the four gate cells (left and right gate of the horizontal wall, lower
+and upper gate of the vertical wall), which also fix both walls: the same layout as a few smooth
+coordinates instead of 121 bits, for studying how far held-out layouts are a representation problem
+(results/README.md). Achieved goal: grip-site xyz.
 """
 
 from __future__ import annotations
@@ -56,6 +60,7 @@ DOWN_QUAT = (0.7071067811865476, 0.0, 0.7071067811865476, 0.0)
 #: physics steps that bring the arm from its home pose to rest over a start cell
 SETTLE_STEPS = 600
 GOAL_MODES = ("random", "fixed")
+OBS_MODES = ("grid", "gates")
 
 # configuration vector layout
 _CFG_FIELDS = ("wall_col", "wall_row", "gate_left_i", "gate_right_i", "gate_low_j", "gate_high_j",
@@ -105,10 +110,13 @@ class MazeEnv(PearGoalEnv):
     action_scale: ClassVar[float] = 0.05
 
     def __init__(self, goal_mode: str = "random", render_mode: str | None = None,
-                 width: int = 480, height: int = 480) -> None:
+                 width: int = 480, height: int = 480, obs_mode: str = "grid") -> None:
+        """``goal_mode``: random or fixed start/goal cells; ``obs_mode``: grid (124-d) or gates (11-d)."""
         if goal_mode not in GOAL_MODES:
             raise UsageError(f"goal_mode must be one of {GOAL_MODES}, got {goal_mode!r}")
-        self.goal_mode = goal_mode
+        if obs_mode not in OBS_MODES:
+            raise UsageError(f"obs_mode must be one of {OBS_MODES}, got {obs_mode!r}")
+        self.goal_mode, self.obs_mode = goal_mode, obs_mode
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         super().__init__(render_mode=render_mode, width=width, height=height)
 
@@ -148,7 +156,7 @@ class MazeEnv(PearGoalEnv):
         self.goal_height = TABLE_TOP + GRIP_HEIGHT
         self._mocap_z = self.goal_height - site_offset[2]
         self._grid = np.zeros((W, H), dtype=bool)
-        self._obs_buf = np.zeros(3 + W * H)
+        self._obs_buf = np.zeros(3 + (W * H if self.obs_mode == "grid" else 8))
         self._set_blocks(self._grid, model)
         self._start_cache: dict[tuple[int, int], np.ndarray] = {}
         self._home_qpos = self._settle(model, data, np.zeros(model.nq), self.cell_center(W // 2, H // 2), 3 * SETTLE_STEPS)
@@ -228,6 +236,12 @@ class MazeEnv(PearGoalEnv):
         self.data.mocap_pos[self._mocap_id] = [*self.cell_center(*start)[:2], self._mocap_z]
         self.data.mocap_quat[self._mocap_id] = DOWN_QUAT
         self._set_blocks(self.layout_grid(cfg), self.model)
+        if self.obs_mode == "grid":
+            self._obs_buf[3:] = self._grid.ravel()
+        else:
+            wc, wr, gl, gr, gd, gu = cfg[:6]
+            self._obs_buf[3:] = np.concatenate([self.cell_center(i, j)[:2] for i, j in
+                                                ((gl, wr), (gr, wr), (wc, gd), (wc, gu))])
         return self.cell_center(*goal)
 
     def _set_blocks(self, grid: np.ndarray, model: mujoco.MjModel) -> None:
@@ -237,7 +251,6 @@ class MazeEnv(PearGoalEnv):
         model.geom_conaffinity[self._block_ids] = on
         model.geom_rgba[self._block_ids, 3] = self._block_rgba[:, 3] * on
         self._grid = grid.copy()
-        self._obs_buf[3:] = on
 
     # ---------------------------------------------------------------- step hooks
     def _set_action(self, action: np.ndarray) -> None:

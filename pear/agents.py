@@ -64,17 +64,17 @@ class Level:
     """One SAC learner over inputs [observation, goal]: normaliser, online buffer, expert rows, terms."""
 
     def __init__(self, obs_dim: int, goal_dim: int, act_dim: int, sac_cfg: SACConfig, cfg: TrainConfig,
-                 capacity: int, reward_fn: Callable, margin: bool) -> None:
+                 capacity: int, reward_fn: Callable, margin: bool, il: str | None = None) -> None:
+        """``il``: this level's imitation term (default ``cfg.il``)."""
         x_dim = obs_dim + goal_dim
+        il = cfg.il if il is None else il
         self.cfg = cfg
         self.norm = Normalizer(x_dim)
         self.sac = SAC(x_dim, act_dim, sac_cfg)
-        if cfg.reward_source not in ("env", "discriminator"):
-            raise UsageError(f"unknown reward_source {cfg.reward_source!r}; choose env or discriminator")
-        if cfg.reward_source == "discriminator" and cfg.il != "irl":
+        if cfg.reward_source == "discriminator" and il != "irl":
             raise UsageError("reward_source=discriminator needs il=irl (the discriminator gives the reward)")
         dac = cfg.reward_source == "discriminator"
-        self.terms = make_terms(cfg.il, cfg.psi, x_dim, act_dim, q_filter=cfg.bc_qfilter,
+        self.terms = make_terms(il, cfg.psi, x_dim, act_dim, q_filter=cfg.bc_qfilter,
                                 disc_hidden=tuple(cfg.hidden), disc_lr=cfg.disc_lr, disc_gp=cfg.disc_gp,
                                 margin_weight=cfg.margin_weight if margin else None,
                                 disc_negatives="online" if dac else "policy")
@@ -276,13 +276,11 @@ class HierarchicalAgent(_AgentBase):
         super().__init__(cfg, spec, demos, rng)
         sac = cfg.sac_config()
         g = spec.goal_dim
-        if cfg.high_q_low not in ("gamma", "c"):
-            raise UsageError(f"unknown high_q_low {cfg.high_q_low!r}; choose gamma or c")
         if not 0.0 <= cfg.subgoal_test <= 1.0:
             raise UsageError(f"subgoal_test must be a probability, got {cfg.subgoal_test}")
         high_sac = dataclasses.replace(sac, q_low=-float(spec.c)) if cfg.high_q_low == "c" else sac
         self.high = Level(spec.obs_dim, g, g, high_sac, cfg, max(cfg.buffer_size // spec.c, spec.horizon + 1),
-                          spec.reward_fn, margin=cfg.margin and cfg.margin_level == "high")
+                          spec.reward_fn, margin=cfg.margin and cfg.margin_level == "high", il=cfg.il_high or cfg.il)
         self.low = Level(spec.obs_dim, g, spec.act_dim, sac, cfg, cfg.buffer_size, spec.reward_fn,
                          margin=cfg.margin and cfg.margin_level == "low")
         self.levels = [self.high, self.low]

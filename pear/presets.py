@@ -65,6 +65,8 @@ class TrainConfig:
     random_eps: float = _f(0.0, "probability of a uniformly random action / subgoal while training")
     # --- imitation
     il: str = _f("irl", "imitation term at both levels: none, bc, irl")
+    il_high: str = _f("", "imitation term of the high level only, to tell the levels' terms apart (e.g. il=irl, "
+                      "il_high=bc); empty = il")
     psi: float = _f(0.005, "IL weight psi")
     bc_qfilter: bool = _f(False, "Q-filter the BC term (authors' code)")
     disc_lr: float = _f(1e-3, "discriminator learning rate")
@@ -107,10 +109,20 @@ class TrainConfig:
         unknown = sorted(set(d) - known)
         if unknown:
             raise UsageError(f"unknown config keys: {', '.join(unknown)}")
+        for key, allowed in CHOICES.items():
+            if key in d and d[key] not in allowed:
+                raise UsageError(f"bad value for {key}: {d[key]!r}; choose one of: {', '.join(map(repr, allowed))}")
         cfg = cls(**d)
         cfg.hidden = tuple(cfg.hidden)
         return cfg
 
+
+#: the string fields with a fixed set of values (checked by TrainConfig.from_dict, so --set typos are usage errors)
+CHOICES: dict[str, tuple[str, ...]] = {
+    "il": ("none", "bc", "irl"), "il_high": ("", "none", "bc", "irl"), "relabel": ("adaptive", "fixed", "none"),
+    "relabel_choose": ("last_reachable", "first_failing"), "relabel_action": ("prev", "init"),
+    "margin_level": ("low", "high"), "reward_source": ("env", "discriminator"), "high_q_low": ("gamma", "c"),
+}
 
 #: algorithm -> overrides; every entry must run end to end (see tests/test_train.py)
 ALGOS: dict[str, dict[str, Any]] = {

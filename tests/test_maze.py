@@ -242,3 +242,19 @@ def test_replanning_from_inside_the_safety_margin(env):
     assert expert.point_free(path[1])[0]
     np.testing.assert_allclose(path[-1], obs["desired_goal"][:2])
     assert expert.segments_free(path[1:-1], path[2:]).all()
+
+
+def test_gates_observation_gives_the_layout_as_gate_coordinates():
+    """obs_mode="gates": xyz + the four gate cells' xy, on the same configuration pool as the grid."""
+    env = MazeEnv(obs_mode="gates")
+    obs, _ = env.reset(options={"split": "test", "index": 3})
+    lay = env.layout()
+    assert obs["observation"].shape == (11,) and env.observation_space["observation"].shape == (11,)
+    gates = np.concatenate([env.cell_center(i, j)[:2] for i, j in lay["gates"]])
+    np.testing.assert_allclose(obs["observation"][3:], gates)
+    grid = MazeEnv.layout_grid(env.config_vector)
+    for i, j in lay["gates"]:
+        assert not grid[i, j] and (grid[i - 1, j] and grid[i + 1, j] or grid[i, j - 1] and grid[i, j + 1])
+    np.testing.assert_array_equal(env.config_pool()["test"], MazeEnv().config_pool()["test"])
+    with pytest.raises(UsageError):
+        MazeEnv(obs_mode="nope")

@@ -16,6 +16,7 @@ import pytest
 import torch
 
 from pear.presets import ALGOS, resolve
+from pear.regularizers import BCTerm, GAILTerm, MarginTerm
 from pear.trainer import CHECKPOINT, METRICS, Trainer
 from pear_cli.app import run as cli
 
@@ -60,6 +61,15 @@ def test_dac_critic_reward_comes_from_the_discriminator(demos, tmp_path):
     r = disc_batch["r"]
     assert torch.isfinite(r).all() and (r >= -1).all() and (r <= 0).all()
     assert not torch.allclose(r, env_batch["r"])
+
+
+def test_il_high_sets_the_high_levels_term_only(demos, tmp_path):
+    """il_high=bc with il=irl: BC at the high level, GAIL at the low level (to tell the levels apart)."""
+    trainer = Trainer(_cfg("pear-irl", demos, il_high="bc"), tmp_path / "mixed")
+    kinds = lambda level: {type(t) for t in level.terms} - {MarginTerm}
+    assert kinds(trainer.agent.high) == {BCTerm} and kinds(trainer.agent.low) == {GAILTerm}
+    rows = trainer.run()
+    assert np.isfinite(rows[-1]["high/bc"]) and np.isfinite(rows[-1]["low/disc"])
 
 
 def test_same_seed_same_metrics_other_seed_differs(demos, tmp_path):
@@ -162,6 +172,8 @@ def test_checkpoint_load_reproduces_policy(demos, tmp_path):
     (["train", "--algo", "pear-bc", "--env", ENV, "--demos", "/nonexistent.h5"], 2),
     (["train", "--algo", "pear-bc", "--env", ENV, "--set", "no_such_key=1"], 2),
     (["train", "--algo", "pear-bc", "--env", ENV, "--set", "steps=abc"], 2),
+    (["train", "--algo", "pear-bc", "--env", ENV, "--set", "il_high=gail"], 2),
+    (["train", "--algo", "pear-bc", "--env", ENV, "--set", "relabel=sometimes"], 2),
     (["eval", "--run", "/nonexistent-run"], 2),
 ])
 def test_bad_inputs_exit_with_usage_error(argv, code, capsys):
