@@ -24,17 +24,20 @@ def _median_rate(times: list[float], n: int) -> float:
 
 
 def bench_update(obs_dim: int = 40, act_dim: int = 4, hidden: tuple[int, ...] = (256, 256), batch: int = 256,
-                 updates: int = 100, repeats: int = 5, threads: int = 1, bf16: bool = False,
+                 updates: int = 100, repeats: int = 5, threads: int = 1, bf16: bool | None = None,
                  seed: int = 0) -> dict[str, Any]:
-    """Updates/s of our SAC (fp32, and bf16 autocast when asked) vs SB3 SAC.train(), same sizes."""
+    """Updates/s of our SAC in fp32, and with bf16 autocast (None: where the CPU has native bf16, as the cpu
+    preset decides), vs SB3 SAC.train(), same sizes."""
     try:
         import gymnasium as gym
         from stable_baselines3 import SAC as SB3SAC
         from stable_baselines3.common.logger import configure
     except ImportError as exc:
         raise UsageError("pear bench update needs stable-baselines3 (pip install 'pear-hrl[bench]')") from exc
-    from pear.sac import SAC, SACConfig
+    from pear.sac import SAC, SACConfig, native_bf16
 
+    if bf16 is None:
+        bf16 = native_bf16()
     torch.set_num_threads(threads)
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
@@ -84,7 +87,7 @@ def bench_update(obs_dim: int = 40, act_dim: int = 4, hidden: tuple[int, ...] = 
     out: dict[str, Any] = {"obs_dim": obs_dim, "act_dim": act_dim, "hidden": list(hidden), "batch": batch,
                            "threads": threads, "updates": updates, "repeats": repeats,
                            "pear_updates_per_s": rates["pear"], "sb3_updates_per_s": rates["sb3"],
-                           "ratio": rates["pear"] / rates["sb3"]}
+                           "ratio": rates["pear"] / rates["sb3"], "cpu_preset_bf16": native_bf16()}
     if bf16:
         out["pear_bf16_updates_per_s"] = rates["pear_bf16"]
         out["ratio_bf16"] = rates["pear_bf16"] / rates["sb3"]

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from pear.errors import UsageError
-from pear.sac import SACConfig
+from pear.sac import SACConfig, native_bf16
 
 
 def _f(default: Any, help: str) -> Any:
@@ -48,7 +48,7 @@ class TrainConfig:
     q_normalize: bool = _f(False, "divide the RL actor loss by mean |Q| so its weight against psi * IL stays fixed")
     action_l2: float = _f(0.0, "action penalty weight on the actor (authors' code: 0.001)")
     clip_target: bool = _f(True, "clip TD targets to [-1/(1-gamma), 0] (the high level's bound: high_q_low)")
-    bf16: bool = _f(False, "bf16 autocast for the networks")
+    bf16: bool = _f(False, "bf16 autocast for the networks (the cpu preset: on where the CPU has AMX/AVX512-BF16)")
     batch_size: int = _f(256, "rows per gradient step (online + expert)")
     expert_fraction: float = _f(0.125, "fraction of each batch drawn from expert rows (authors: 128 of 1024)")
     buffer_size: int = _f(500_000, "online replay capacity (low level; the high level gets buffer_size // c)")
@@ -168,11 +168,12 @@ PRESETS: dict[str, dict[str, Any]] = {
     "paper": {"hidden": (512, 512, 512), "batch_size": 1024, "expert_fraction": 0.125, "gamma": 0.99, "tau": 0.2,
               "alpha": 0.05, "lr": 1e-3, "buffer_size": 1_000_000, "updates_per_episode": 10, "rl_scale": 0.001,
               "action_l2": 0.001, "relabel_window": -1},
-    # small networks that learn within minutes on 2 CPU cores
+    # small networks that learn within minutes on 2 CPU cores; bf16 autocast where the CPU multiplies bf16
+    # natively ("auto": 1.6x faster updates, same learning on pick and maze, see docs/learning.md)
     # rl_scale 0.001 as the authors' code, with the RL actor loss divided by mean |Q| (q_normalize) and psi
     # ten times the paper's (CPU_PSI_FACTOR), so imitation keeps its weight while Q grows (see results/README.md)
     "cpu": {"hidden": (256, 256), "batch_size": 256, "gamma": 0.98, "tau": 0.05, "rl_scale": 0.001,
-            "q_normalize": True, "updates_per_episode": 20},
+            "q_normalize": True, "updates_per_episode": 20, "bf16": "auto"},
 }
 
 CPU_PSI_FACTOR = 10.0
@@ -205,6 +206,8 @@ def resolve(algo: str, env: str, preset: str = "cpu", overrides: dict[str, Any] 
         values["psi"] = values.get("psi", TrainConfig.psi) * CPU_PSI_FACTOR
         values.update(CPU_ENV.get(env, {}))
     values.update(overrides or {})
+    if values.get("bf16") == "auto":
+        values["bf16"] = native_bf16()
     return TrainConfig.from_dict(coerce(values))
 
 

@@ -13,6 +13,7 @@ updated with one fused ``_foreach_lerp_``. Optional bf16 autocast uses the CPU's
 
 from __future__ import annotations
 
+import functools
 import math
 from contextlib import nullcontext
 from dataclasses import dataclass, field
@@ -40,6 +41,19 @@ class SACConfig:
                                                            "its weight against the IL terms stays fixed as Q grows"})
     action_l2: float = field(default=0.0, metadata={"help": "weight of the mean squared action penalty on the actor"})
     bf16: bool = field(default=False, metadata={"help": "bf16 autocast for forward passes (CPU AMX/AVX512-BF16)"})
+
+
+@functools.lru_cache(maxsize=1)
+def native_bf16() -> bool:
+    """Whether this CPU multiplies bf16 natively (AMX or AVX512-BF16, from /proc/cpuinfo's flags): there
+    bf16 autocast is faster (SPEC §7: 1.6x at 2x256), elsewhere it is emulated and slower, so the cpu preset
+    turns it on only here."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            flags = next((line.split(":", 1)[1].split() for line in f if line.startswith("flags")), [])
+    except OSError:
+        return False
+    return "amx_bf16" in flags or "avx512_bf16" in flags
 
 
 def _linear_init(w: torch.Tensor, b: torch.Tensor, fan_in: int) -> None:

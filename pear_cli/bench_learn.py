@@ -42,7 +42,8 @@ def bench_update(
     updates: int = typer.Option(100, "--updates", help="Gradient steps per repeat."),
     repeats: int = typer.Option(5, "--repeats", help="Interleaved repeats; medians are reported."),
     threads: int = typer.Option(1, "--threads", help="torch threads for both."),
-    bf16: bool = typer.Option(False, "--bf16", help="Also measure ours with bf16 autocast."),
+    bf16: Optional[bool] = typer.Option(None, "--bf16/--no-bf16", help="Also measure ours with bf16 autocast "
+                                        "[default: where the CPU has native bf16, as the cpu preset]."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Gradient updates/s of PEAR's SAC vs Stable-Baselines3's SAC.train(), same sizes, batch and threads."""

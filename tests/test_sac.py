@@ -201,3 +201,14 @@ def test_buffer_bonus_is_added_whatever_the_goal():
     b = buf.sample(2000, np.random.default_rng(0))
     base = reward(b["next_obs"], b["goal"])
     np.testing.assert_array_equal(b["r"] - base, np.where(b["obs"][:, 0] == 1.0, -1.0, 0.0))
+
+
+def test_cpu_preset_uses_bf16_only_where_the_cpu_has_it(monkeypatch):
+    """bf16 "auto" in the cpu preset resolves to the CPU's native support; paper stays fp32; --set wins."""
+    import pear.presets as presets
+    for native in (True, False):
+        monkeypatch.setattr(presets, "native_bf16", lambda: native)
+        assert presets.resolve("pear-bc", "pick", "cpu").bf16 is native
+        assert presets.resolve("pear-bc", "pick", "cpu", {"bf16": "false"}).bf16 is False
+        assert presets.resolve("pear-bc", "pick", "paper").bf16 is False
+        assert presets.resolve("pear-bc", "pick", "paper", {"bf16": "auto"}).bf16 is native
