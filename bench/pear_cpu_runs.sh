@@ -1,29 +1,46 @@
 #!/usr/bin/env bash
-# The issue-5 learning runs: cpu preset, seed 0 (and 1 on the default maze), PEAR-BC and PEAR-IRL on pick and maze (the default env:
-# random maze goals), and on maze with the authors' fixed start and goal corners (goal_mode=fixed, the
-# setting of the reference curves in SPEC §6), one torch thread each. Demos are collected first when missing;
-# training reads the env options from the demo file. Each run's metrics.jsonl and config.json are copied
-# to results/<run>/ with env.json, and `pear report` draws them.
+# The issue-5 learning runs (results/README.md): cpu preset, one torch thread each. PEAR-BC and PEAR-IRL,
+# seed 0, on pick and on the default maze (random goals); seed 1 on that maze; maze with the authors' fixed
+# start and goal corners (goal_mode=fixed, the setting of the reference curves in SPEC §6); maze with the
+# gates observation (obs_mode=gates); and two pick diagnostics that give only one level the GAIL term
+# (il_high). Rows made before the cpu preset turned bf16 on carry `--set bf16=false`, so that each
+# reproduces as it was run. Demos are collected first when missing; training reads the env options from
+# the demo file. Each run's metrics.jsonl, config.json and env.json are copied to results/<run>/, and
+# `pear report` draws them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export OMP_NUM_THREADS=1
 PEAR=${PEAR:-.venv/bin/pear}
-for env in pick maze; do
-  [ -f "data/${env}_demos.h5" ] || $PEAR collect --env "$env" --episodes 100 --out "data/${env}_demos.h5" --seed 0
-done
-[ -f data/maze_fixed_demos.h5 ] || $PEAR collect --env maze --episodes 100 --set goal_mode=fixed \
-    --out data/maze_fixed_demos.h5 --seed 0
-# algo env demo-file seed run-name
-for run in "pear-bc pick pick 0 pear-bc-pick-s0" "pear-bc maze maze 0 pear-bc-maze-s0" \
-           "pear-irl pick pick 0 pear-irl-pick-s0" "pear-irl maze maze 0 pear-irl-maze-s0" \
-           "pear-bc maze maze_fixed 0 pear-bc-maze-fixed-s0" "pear-irl maze maze_fixed 0 pear-irl-maze-fixed-s0" \
-           "pear-bc maze maze 1 pear-bc-maze-s1" "pear-irl maze maze 1 pear-irl-maze-s1"; do
-  set -- $run
-  out="runs/$5"
+collect() {  # name env [--set ...]
+  local name=$1 env=$2; shift 2
+  [ -f "data/${name}_demos.h5" ] || $PEAR collect --env "$env" --episodes 100 --out "data/${name}_demos.h5" --seed 0 "$@"
+}
+collect pick pick
+collect maze maze
+collect maze_fixed maze --set goal_mode=fixed
+collect maze_gates maze --set obs_mode=gates
+# algo env demo-file seed run-name [extra pear-train arguments]
+while read -r algo env demo seed name extra; do
+  [ -n "$algo" ] || continue
+  out="runs/$name"
   if [ -f "$out/checkpoint.pt" ]; then resume=--resume; else resume=; fi
-  /usr/bin/time -f "$5: %e s" $PEAR train --algo "$1" --env "$2" --seed "$4" --preset cpu \
-      --demos "data/$3_demos.h5" --out "$out" $resume
-  mkdir -p "results/$5"
-  cp "$out/metrics.jsonl" "$out/config.json" "$out/env.json" "results/$5/"
-done
+  # shellcheck disable=SC2086  # $extra holds several words
+  /usr/bin/time -f "$name: %e s" $PEAR train --algo "$algo" --env "$env" --seed "$seed" --preset cpu \
+      --demos "data/${demo}_demos.h5" --out "$out" $resume $extra < /dev/null
+  mkdir -p "results/$name"
+  cp "$out/metrics.jsonl" "$out/config.json" "$out/env.json" "results/$name/"
+done <<'RUNS'
+pear-bc pick pick 0 pear-bc-pick-s0
+pear-irl pick pick 0 pear-irl-pick-s0
+pear-bc maze maze 0 pear-bc-maze-s0
+pear-irl maze maze 0 pear-irl-maze-s0
+pear-bc maze maze 1 pear-bc-maze-s1 --set bf16=false
+pear-irl maze maze 1 pear-irl-maze-s1 --set bf16=false
+pear-bc maze maze_fixed 0 pear-bc-maze-fixed-s0 --set bf16=false
+pear-irl maze maze_fixed 0 pear-irl-maze-fixed-s0 --set bf16=false
+pear-bc maze maze_gates 0 pear-bc-maze-gates-s0 --set bf16=false
+pear-irl maze maze_gates 0 pear-irl-maze-gates-s0 --set bf16=false
+pear-irl pick pick 0 diag-pick-irl-low --steps 20000 --set il_high=bc
+pear-bc pick pick 0 diag-pick-irl-high --steps 20000 --set il_high=irl
+RUNS
 $PEAR report results --out results/report

@@ -52,7 +52,7 @@ def load_run(path: str | Path) -> Run:
         raise DataError(f"{path}: unreadable JSON ({exc})") from None
     if not rows:
         raise DataError(f"{met_file} holds no evaluation rows")
-    return Run(path, env_label(path, str(cfg.get("env"))), str(cfg.get("algo")), int(cfg.get("seed", 0)), rows)
+    return Run(path, env_label(path, str(cfg.get("env"))), algo_label(cfg), int(cfg.get("seed", 0)), rows)
 
 
 def env_label(path: Path, env: str) -> str:
@@ -66,6 +66,26 @@ def env_label(path: Path, env: str) -> str:
     except (json.JSONDecodeError, AttributeError) as exc:
         raise DataError(f"{env_file}: unreadable ({exc})") from None
     return "+".join([env, *(f"{k}={v}" for k, v in sorted(kwargs.items()))])
+
+
+#: config fields that do not change what is learned, so seeds pool across them (bf16 autocast is measured to
+#: learn the same as fp32: docs/learning.md); every other field that differs from the preset names a variant
+NOT_VARIANT = frozenset({"seed", "demos", "threads", "bf16", "eval_every", "eval_episodes", "eval_train_episodes",
+                         "final_eval_episodes", "snapshots"})
+
+
+def algo_label(cfg: dict[str, Any]) -> str:
+    """The algo name, with the config fields that differ from its preset (``pear-irl+il_high=bc``), so that
+    a tuned or ablated run is never pooled with the preset's seeds."""
+    from pear.presets import resolve  # lazy: presets import torch, which a plain report does not need
+
+    algo = str(cfg.get("algo"))
+    try:
+        base = json.loads(resolve(algo, str(cfg.get("env")), str(cfg.get("preset", "cpu"))).to_json())
+    except UsageError:
+        return algo
+    diffs = [f"{k}={cfg[k]}" for k in sorted(cfg) if k in base and k not in NOT_VARIANT and cfg[k] != base[k]]
+    return "+".join([algo, *diffs])
 
 
 def find_runs(roots: Iterable[str | Path]) -> list[Run]:

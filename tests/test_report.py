@@ -59,6 +59,19 @@ def test_env_variants_are_separate_curves(tmp_path):
     assert rows["maze+goal_mode=fixed"]["mean"] == pytest.approx(0.4)
 
 
+def test_runs_that_change_the_preset_are_separate_curves(tmp_path):
+    """A --set that changes learning (il_high, steps) names a variant; seed, threads and bf16 do not."""
+    make_run(tmp_path / "runs", "pick", "pear-irl", 0, [0.1, 0.2])
+    make_run(tmp_path / "runs", "pick", "pear-irl", 1, [0.3, 0.4])
+    make_run(tmp_path / "runs", "pick", "pear-irl", 2, [0.5, 0.6])
+    for seed, extra in ((1, {"threads": 2, "bf16": False, "preset": "cpu"}), (2, {"il_high": "bc", "steps": 20000})):
+        cfg_file = tmp_path / "runs" / f"pick-pear-irl-s{seed}" / "config.json"
+        cfg_file.write_text(json.dumps({**json.loads(cfg_file.read_text()), **extra}))
+    rows = {r["algo"]: r for r in summary(find_runs([tmp_path / "runs"]))}
+    assert set(rows) == {"pear-irl", "pear-irl+il_high=bc+steps=20000"}
+    assert rows["pear-irl"]["n"] == 2
+
+
 def test_report_errors(tmp_path, capsys):
     assert run(["report", str(tmp_path / "missing")]) == 2
     assert run(["report", str(tmp_path), "--subgoals", "--snapshot-steps", "10k,20k"]) == 2
