@@ -3,8 +3,9 @@
 # seed 0, on pick and on the default maze (random goals); seed 1 on that maze; maze with the authors' fixed
 # start and goal corners (goal_mode=fixed, the setting of the reference curves in SPEC §6); maze with the
 # gates observation (obs_mode=gates); and two pick diagnostics that give only one level the GAIL term
-# (il_high). Rows made before the cpu preset turned bf16 on carry `--set bf16=false`, so that each
-# reproduces as it was run. Demos are collected first when missing; training reads the env options from
+# (il_high); maze with mirrored training rows (augment=reflect). The cpu preset runs pick in bf16 (where
+# the CPU has it) and maze in fp32; fp32/ and bf16/ hold the other precision of the same runs (the bf16
+# comparison), which the report leaves out. Demos are collected first when missing; training reads the env options from
 # the demo file. Each run's metrics.jsonl, config.json and env.json are copied to results/<run>/, and
 # `pear report` draws them.
 set -euo pipefail
@@ -34,13 +35,22 @@ pear-bc pick pick 0 pear-bc-pick-s0
 pear-irl pick pick 0 pear-irl-pick-s0
 pear-bc maze maze 0 pear-bc-maze-s0
 pear-irl maze maze 0 pear-irl-maze-s0
-pear-bc maze maze 1 pear-bc-maze-s1 --set bf16=false
-pear-irl maze maze 1 pear-irl-maze-s1 --set bf16=false
-pear-bc maze maze_fixed 0 pear-bc-maze-fixed-s0 --set bf16=false
-pear-irl maze maze_fixed 0 pear-irl-maze-fixed-s0 --set bf16=false
-pear-bc maze maze_gates 0 pear-bc-maze-gates-s0 --set bf16=false
-pear-irl maze maze_gates 0 pear-irl-maze-gates-s0 --set bf16=false
+pear-bc maze maze 1 pear-bc-maze-s1
+pear-irl maze maze 1 pear-irl-maze-s1
+pear-bc maze maze_fixed 0 pear-bc-maze-fixed-s0
+pear-irl maze maze_fixed 0 pear-irl-maze-fixed-s0
+pear-bc maze maze_gates 0 pear-bc-maze-gates-s0
+pear-irl maze maze_gates 0 pear-irl-maze-gates-s0
+pear-bc maze maze 0 pear-bc-maze-reflect-s0 --set augment=reflect
+pear-irl maze maze 0 pear-irl-maze-reflect-s0 --set augment=reflect
 pear-irl pick pick 0 diag-pick-irl-low --steps 20000 --set il_high=bc
 pear-bc pick pick 0 diag-pick-irl-high --steps 20000 --set il_high=irl
+pear-bc pick pick 0 fp32/pear-bc-pick-s0 --set bf16=false
+pear-irl pick pick 0 fp32/pear-irl-pick-s0 --set bf16=false
+pear-bc maze maze 0 bf16/pear-bc-maze-s0 --set bf16=true
+pear-irl maze maze 0 bf16/pear-irl-maze-s0 --set bf16=true
+pear-bc maze maze 1 bf16/pear-bc-maze-s1 --set bf16=true
+pear-irl maze maze 1 bf16/pear-irl-maze-s1 --set bf16=true
 RUNS
-$PEAR report results --out results/report
+# shellcheck disable=SC2046  # one argument per run folder
+$PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name report | sort) --out results/report

@@ -147,10 +147,13 @@ class PearGoalEnv(gym.Env):
         """Start an episode on configuration ``options["index"]`` of ``options["split"]``.
 
         Without an index, one is drawn from the split with the env's seeded generator, so
-        ``reset(seed=s)`` alone is reproducible.
+        ``reset(seed=s)`` alone is reproducible. ``options["config"]``: an explicit configuration vector
+        instead (a layout outside the pool, e.g. a mirrored one); info's split is then "custom".
         """
         super().reset(seed=seed)
         options = dict(options or {})
+        if "config" in options:
+            return self._start(np.asarray(options["config"], dtype=np.float64), "custom", -1)
         split = options.get("split", "train")
         if split not in SPLITS:
             raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
@@ -159,8 +162,11 @@ class PearGoalEnv(gym.Env):
             index = int(self.np_random.integers(SPLIT_SIZE))
         if not 0 <= int(index) < SPLIT_SIZE:
             raise ValueError(f"index must be in [0, {SPLIT_SIZE}), got {index}")
-        self._split, self._index = split, int(index)
-        self._config = self.config_pool()[split][self._index]
+        return self._start(self.config_pool()[split][int(index)], split, int(index))
+
+    def _start(self, config: np.ndarray, split: str, index: int):
+        self._split, self._index = split, index
+        self._config = config
         mujoco.mj_resetData(self.model, self.data)
         self._goal = np.asarray(self._apply_config(self._config), dtype=np.float64)
         mujoco.mj_forward(self.model, self.data)

@@ -304,6 +304,41 @@ class MazeEnv(PearGoalEnv):
             "start": (f["start_i"], f["start_j"]), "goal": (f["goal_i"], f["goal_j"]),
         }
 
+    def reflect(self, obs: np.ndarray, goal: np.ndarray, action: np.ndarray | None,
+                flip: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Rows (N, ...) mirrored about the grid's centre lines: ``flip`` (N,) bit 0 mirrors x, bit 1 mirrors
+        y. A mirrored layout is one the generator could draw (wall and gate ranges are symmetric) and the
+        mirrored motion is the same motion, so training rows can be mirrored to see four times as many
+        layouts (``augment=reflect``). Observation, goal (xyz) and action (a[:2] planar) are mirrored
+        together; the fingers' footprint is mirror-symmetric, so no transition changes its outcome."""
+        obs, goal = np.array(obs, dtype=np.float64), np.array(goal, dtype=np.float64)
+        fx, fy = (flip & 1).astype(bool), (flip & 2).astype(bool)
+        centre = np.array(GRID_CENTER)
+
+        def mirror_xy(xy: np.ndarray) -> None:  # in place, (N, 2)
+            xy[fx, 0] = 2 * centre[0] - xy[fx, 0]
+            xy[fy, 1] = 2 * centre[1] - xy[fy, 1]
+
+        mirror_xy(obs[:, :2])
+        mirror_xy(goal[:, :2])
+        if self.obs_mode == "grid":
+            grid = obs[:, 3:].reshape(-1, W, H)
+            grid[fx] = grid[fx, ::-1, :]
+            grid[fy] = grid[fy, :, ::-1]
+            obs[:, 3:] = grid.reshape(len(obs), -1)
+        else:  # gates: left/right gate of the horizontal wall, lower/upper gate of the vertical wall
+            gates = obs[:, 3:].reshape(-1, 4, 2)
+            for k in range(4):
+                mirror_xy(gates[:, k])
+            gates[fx, :2] = gates[fx, 1::-1]
+            gates[fy, 2:] = gates[fy, :1:-1]
+            obs[:, 3:] = gates.reshape(len(obs), -1)
+        if action is not None:
+            action = np.array(action)
+            action[fx, 0] *= -1
+            action[fy, 1] *= -1
+        return obs, goal, action
+
     def wall_grid(self) -> np.ndarray:
         """(W, H) bool: True where a wall block stands (index [column i, row j])."""
         return self._grid.copy()

@@ -40,6 +40,8 @@ class EnvSpec:
     distance_fn: Callable[[np.ndarray, np.ndarray], np.ndarray]
     goal_low: np.ndarray
     goal_high: np.ndarray
+    #: the env's ``reflect(obs, goal, action, flip)`` (mirrored training rows, ``augment=reflect``), if any
+    reflect: Callable | None = None
 
     @classmethod
     def from_env(cls, env: Any, demos: Sequence[DemoArrays], c: int = 0) -> "EnvSpec":
@@ -57,7 +59,7 @@ class EnvSpec:
             low, high = np.full(goal_dim, -1.0), np.full(goal_dim, 1.0)
         reward = lambda ag, g: np.asarray(env.compute_reward(ag, g, None), np.float32)
         return cls(space["observation"].shape[0], goal_dim, env.action_space.shape[0], c or int(env.c),
-                   int(env.horizon), reward, env.goal_distance, low, high)
+                   int(env.horizon), reward, env.goal_distance, low, high, getattr(env, "reflect", None))
 
 
 class Level:
@@ -82,6 +84,8 @@ class Level:
         self.reward_term = next(t for t in self.terms if isinstance(t, GAILTerm)) if dac else None
         self.buffer = HERBuffer(capacity, obs_dim, goal_dim, act_dim, reward_fn, cfg.her_k)
         self.expert: TransitionSet | None = None
+        #: maps the raw rows of a batch (obs, goal, act, next_obs, ...) to augmented ones (set by the agent)
+        self.augment: Callable[[dict[str, np.ndarray], np.random.Generator], dict[str, np.ndarray]] | None = None
 
     def inputs(self, obs: np.ndarray, goal: np.ndarray) -> torch.Tensor:
         x = torch.as_tensor(np.concatenate([obs, goal], -1), dtype=torch.float32)
@@ -103,6 +107,8 @@ class Level:
         online = self.buffer.sample(self.cfg.batch_size - n_exp, rng) if n_exp < self.cfg.batch_size else None
         expert = self.expert.sample(n_exp, rng) if n_exp else None
         b = mix(online, expert)
+        if self.augment is not None:
+            b = self.augment(b, rng)
         with torch.no_grad():
             t = {k: torch.from_numpy(v) for k, v in b.items()}
             x = self.inputs(b["obs"], b["goal"])
@@ -197,6 +203,25 @@ class _AgentBase:
     def _extra_batch(self, level: Level, batch: dict[str, torch.Tensor]) -> None:
         pass
 
+    def _set_augment(self, level: Level, to_env: Callable | None = None, from_env: Callable | None = None) -> None:
+        """``augment=reflect``: each row of the level's batches is mirrored by one of the env's four
+        reflections, drawn uniformly (identity included); ``to_env``/``from_env`` map the level's actions
+        to env quantities and back (the high level's unit subgoals)."""
+        if self.cfg.augment == "none":
+            return
+        reflect = self.spec.reflect
+        if reflect is None:
+            raise UsageError(f"augment={self.cfg.augment} needs an env with reflect() (maze has one)")
+
+        def augment(b: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, np.ndarray]:
+            flip = rng.integers(4, size=len(b["obs"]))
+            act = b["act"] if to_env is None else to_env(b["act"])
+            obs, goal, act = reflect(b["obs"], b["goal"], act, flip)
+            nxt = reflect(b["next_obs"], b["goal"], None, flip)[0]
+            act = act if from_env is None else from_env(act)
+            return {**b, "obs": obs, "goal": goal, "next_obs": nxt, "act": np.asarray(act, np.float32)}
+        level.augment = augment
+
     def repopulate(self) -> None:
         pass
 
@@ -233,6 +258,7 @@ class FlatAgent(_AgentBase):
         self.level = Level(spec.obs_dim, spec.goal_dim, spec.act_dim, cfg.sac_config(), cfg, cfg.buffer_size,
                            spec.reward_fn, margin=False)
         self.levels = [self.level]
+        self._set_augment(self.level)
         self.roll = _Rollout()
         self._set_expert()
         for d in self.demos:
@@ -284,6 +310,8 @@ class HierarchicalAgent(_AgentBase):
         self.low = Level(spec.obs_dim, g, spec.act_dim, sac, cfg, cfg.buffer_size, spec.reward_fn,
                          margin=cfg.margin and cfg.margin_level == "low")
         self.levels = [self.high, self.low]
+        self._set_augment(self.high, self.to_goal, self.to_unit)
+        self._set_augment(self.low)
         self.hl_roll, self.ll_roll = _Rollout(), _Rollout()
         self.dg: SubgoalData | None = None
         self.subgoal = np.zeros(g)

@@ -62,6 +62,8 @@ class TrainConfig:
                              "transition with the proposed subgoal, reward -c, no bootstrap); 0 = off, HAC: 0.2")
     high_q_low: str = _f("gamma", "lower bound of the high level's clipped targets: gamma = -1/(1-gamma), "
                          "c = -c (HAC: the subgoal-test penalty)")
+    augment: str = _f("none", "training-row augmentation: none, or reflect (each batch row mirrored by one of the "
+                      "env's reflections, maze: four mirror images of every layout; needs env.reflect)")
     random_eps: float = _f(0.0, "probability of a uniformly random action / subgoal while training")
     # --- imitation
     il: str = _f("irl", "imitation term at both levels: none, bc, irl")
@@ -121,7 +123,7 @@ class TrainConfig:
 CHOICES: dict[str, tuple[str, ...]] = {
     "il": ("none", "bc", "irl"), "il_high": ("", "none", "bc", "irl"), "relabel": ("adaptive", "fixed", "none"),
     "relabel_choose": ("last_reachable", "first_failing"), "relabel_action": ("prev", "init"),
-    "margin_level": ("low", "high"), "reward_source": ("env", "discriminator"), "high_q_low": ("gamma", "c"),
+    "margin_level": ("low", "high"), "augment": ("none", "reflect"), "reward_source": ("env", "discriminator"), "high_q_low": ("gamma", "c"),
 }
 
 #: algorithm -> overrides; every entry must run end to end (see tests/test_train.py)
@@ -169,7 +171,7 @@ PRESETS: dict[str, dict[str, Any]] = {
               "alpha": 0.05, "lr": 1e-3, "buffer_size": 1_000_000, "updates_per_episode": 10, "rl_scale": 0.001,
               "action_l2": 0.001, "relabel_window": -1},
     # small networks that learn within minutes on 2 CPU cores; bf16 autocast where the CPU multiplies bf16
-    # natively ("auto": 1.6x faster updates, same learning on pick and maze, see docs/learning.md)
+    # natively ("auto": 1.6x faster updates at 2x256, same learning on pick; maze overrides it, see docs/learning.md)
     # rl_scale 0.001 as the authors' code, with the RL actor loss divided by mean |Q| (q_normalize) and psi
     # ten times the paper's (CPU_PSI_FACTOR), so imitation keeps its weight while Q grows (see results/README.md)
     "cpu": {"hidden": (256, 256), "batch_size": 256, "gamma": 0.98, "tau": 0.05, "rl_scale": 0.001,
@@ -186,8 +188,10 @@ CPU_ENV: dict[str, dict[str, Any]] = {
     # scores are ~0 and normalising magnifies their noise) into 1-step segments: 85% of D_g, a stalling pi_H.
     # rl_scale 0.1 (RL 10x the IL term's weight): imitation alone overfits the 100 train layouts; measured
     # at 60k steps on test layouts, PEAR-BC 0.03 (0.001) / 0.19 (0.01) / 0.19 (0.1) / 0.07 (1.0, 30k)
+    # fp32 (bf16=False): with bf16 the maze runs ended lower on each of 4 paired runs (-0.02 to -0.06 test
+    # success, results/README.md), while pick did not (+0.09)
     "maze": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10,
-             "relabel_normalize": False, "q_thresh": -13.0, "rl_scale": 0.1},
+             "relabel_normalize": False, "q_thresh": -13.0, "rl_scale": 0.1, "bf16": False},
 }
 
 

@@ -258,3 +258,44 @@ def test_gates_observation_gives_the_layout_as_gate_coordinates():
     np.testing.assert_array_equal(env.config_pool()["test"], MazeEnv().config_pool()["test"])
     with pytest.raises(UsageError):
         MazeEnv(obs_mode="nope")
+
+
+def _mirror_config(cfg: np.ndarray, fx: bool, fy: bool) -> np.ndarray:
+    wc, wr, gl, gr, gd, gu, si, sj, gi, gj = (int(v) for v in cfg)
+    if fx:
+        wc, gl, gr, si, gi = W - 1 - wc, W - 1 - gr, W - 1 - gl, W - 1 - si, W - 1 - gi
+    if fy:
+        wr, gd, gu, sj, gj = H - 1 - wr, H - 1 - gu, H - 1 - gd, H - 1 - sj, H - 1 - gj
+    return np.array([wc, wr, gl, gr, gd, gu, si, sj, gi, gj], dtype=np.float64)
+
+
+def _start_on(env: MazeEnv, cfg: np.ndarray) -> dict:
+    obs, info = env.reset(options={"config": cfg})
+    assert info["split"] == "custom"
+    return obs
+
+
+@pytest.mark.parametrize("obs_mode", ["grid", "gates"])
+def test_reflect_gives_the_mirrored_layouts_observation_and_motion(obs_mode):
+    """reflect() of a row equals the row of the mirrored layout, and mirrored actions move the gripper to
+    the mirrored place (so augment=reflect trains on transitions the env would produce)."""
+    env, twin = MazeEnv(obs_mode=obs_mode), MazeEnv(obs_mode=obs_mode)
+    cfg = env.config_pool()["train"][5]
+    actions = np.random.default_rng(0).uniform(-1, 1, (12, 4))
+    for flip in (1, 2, 3):
+        obs = _start_on(env, cfg)
+        mirrored = _start_on(twin, _mirror_config(cfg, bool(flip & 1), bool(flip & 2)))
+        f = np.array([flip])
+        rows = lambda v: np.repeat(v[None], 12, axis=0)
+        o, g, a = env.reflect(rows(obs["observation"]), rows(obs["desired_goal"]), actions, np.full(12, flip))
+        np.testing.assert_allclose(o[0, 3:], mirrored["observation"][3:], atol=1e-9)
+        np.testing.assert_allclose(o[0, :3], mirrored["observation"][:3], atol=2e-3)
+        np.testing.assert_allclose(g[0], mirrored["desired_goal"], atol=1e-9)
+        for k in range(12):
+            p = env.step(actions[k])[0]["achieved_goal"]
+            q = twin.step(a[k])[0]["achieved_goal"]
+        _, p_mirrored, _ = env.reflect(obs["observation"][None], p[None], None, f)
+        np.testing.assert_allclose(p_mirrored[0], q, atol=5e-3)
+        back = env.reflect(*env.reflect(obs["observation"][None], obs["desired_goal"][None], actions[:1], f), f)
+        np.testing.assert_allclose(back[0][0], obs["observation"])
+        np.testing.assert_allclose(back[2], actions[:1])

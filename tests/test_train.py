@@ -206,3 +206,27 @@ def test_training_env_takes_the_demo_files_env_options(tmp_path):
     assert make_env(cfg.env, kwargs).goal_mode == "fixed"
     with pytest.raises(UsageError, match="holds demos of env 'maze'"):
         demo_env_kwargs(resolve("pear-bc", "pick", overrides={"demos": str(path)}))
+
+
+def test_augment_reflect_mirrors_maze_rows_and_needs_an_env_that_can(demos, tmp_path):
+    """augment=reflect: the maze levels train on mirrored rows (same rewards: mirroring keeps distances);
+    an env without reflect() is a usage error."""
+    from pear.collect import collect
+    from pear.errors import UsageError
+
+    with pytest.raises(UsageError, match="reflect"):
+        Trainer(_cfg("pear-bc", demos, augment="reflect"), tmp_path / "pm")
+    path = tmp_path / "maze.h5"
+    collect("maze", 2, path)
+    over = {**SMALL, "demos": str(path), "steps": 450, "eval_every": 450, "repopulate_every": 450}
+    trainer = Trainer(resolve("pear-bc", "maze", "cpu", {**over, "augment": "reflect"}), tmp_path / "maze")
+    rows = trainer.run()
+    assert np.isfinite(rows[-1]["low/bc"]) and np.isfinite(rows[-1]["high/bc"])
+    for level in (trainer.agent.high, trainer.agent.low):
+        plain = level.augment
+        level.augment = None
+        b = level.batch(np.random.default_rng(4))
+        level.augment = plain
+        m = level.batch(np.random.default_rng(4))
+        assert torch.equal(b["r"], m["r"]) and torch.equal(b["expert"], m["expert"])
+        assert not torch.equal(b["x"], m["x"])
