@@ -203,10 +203,10 @@ class _AgentBase:
     def _extra_batch(self, level: Level, batch: dict[str, torch.Tensor]) -> None:
         pass
 
-    def _set_augment(self, level: Level, to_env: Callable | None = None, from_env: Callable | None = None) -> None:
+    def _set_augment(self, level: Level, to_goal: Callable | None = None, from_goal: Callable | None = None) -> None:
         """``augment=reflect``: each row of the level's batches is mirrored by one of the env's four
-        reflections, drawn uniformly (identity included); ``to_env``/``from_env`` map the level's actions
-        to env quantities and back (the high level's unit subgoals)."""
+        reflections, drawn uniformly (identity included). Actions are mirrored as env actions, or, given
+        ``to_goal``/``from_goal`` (the high level's unit subgoals), as goal-space points."""
         if self.cfg.augment == "none":
             return
         reflect = self.spec.reflect
@@ -215,10 +215,10 @@ class _AgentBase:
 
         def augment(b: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, np.ndarray]:
             flip = rng.integers(4, size=len(b["obs"]))
-            act = b["act"] if to_env is None else to_env(b["act"])
-            obs, goal, act = reflect(b["obs"], b["goal"], act, flip)
+            obs, goal, act = reflect(b["obs"], b["goal"], b["act"] if to_goal is None else None, flip)
+            if to_goal is not None:
+                act = from_goal(reflect(b["obs"], to_goal(b["act"]), None, flip)[1])
             nxt = reflect(b["next_obs"], b["goal"], None, flip)[0]
-            act = act if from_env is None else from_env(act)
             return {**b, "obs": obs, "goal": goal, "next_obs": nxt, "act": np.asarray(act, np.float32)}
         level.augment = augment
 

@@ -116,9 +116,9 @@ class TwinQ(nn.Module):
         ws = params[: len(self.weights)] if params is not None else list(self.weights)
         bs = params[len(self.weights):] if params is not None else list(self.biases)
         h = torch.cat([x, a], dim=-1)
-        # first layer: one matmul against all heads' weights side by side
-        w0 = ws[0].transpose(0, 1).reshape(h.shape[-1], -1)
-        h = (h @ w0).view(h.shape[0], self.n, -1).transpose(0, 1) + bs[0]
+        # the input broadcast over heads: every layer is one baddbmm with its bias fused and a contiguous
+        # (n, B, out) result (side-by-side weights and a transpose cost a (n, B, H) copy per call)
+        h = torch.baddbmm(bs[0], h.expand(self.n, *h.shape), ws[0])
         for w, b in zip(ws[1:], bs[1:]):
             h = torch.baddbmm(b, h.relu_(), w)  # in place: the add/baddbmm backward needs no output
         return h.squeeze(-1).float()

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import torch
 
+from pear.buffers import mix
 from pear.presets import ALGOS, resolve
 from pear.regularizers import BCTerm, GAILTerm, MarginTerm
 from pear.trainer import CHECKPOINT, METRICS, Trainer
@@ -230,3 +231,13 @@ def test_augment_reflect_mirrors_maze_rows_and_needs_an_env_that_can(demos, tmp_
         m = level.batch(np.random.default_rng(4))
         assert torch.equal(b["r"], m["r"]) and torch.equal(b["expert"], m["expert"])
         assert not torch.equal(b["x"], m["x"])
+    # the high level's actions are subgoal points: mirrored as points (about the grid centre), not negated
+    agent, env = trainer.agent, trainer.eval_env
+    raw = mix(agent.high.buffer.sample(64, np.random.default_rng(5)), None)
+    out = agent.high.augment(raw, np.random.default_rng(6))
+    flip = np.random.default_rng(6).integers(4, size=64)
+    want = env.reflect(raw["obs"], agent.to_goal(raw["act"]), None, flip)[1]
+    np.testing.assert_allclose(agent.to_goal(out["act"]), np.clip(want, agent.spec.goal_low, agent.spec.goal_high),
+                               atol=1e-5)
+    moved = flip > 0
+    assert not np.allclose(agent.to_goal(out["act"])[moved], agent.to_goal(raw["act"])[moved])
