@@ -37,7 +37,7 @@ coordinates instead of 121 bits, for studying how far held-out layouts are a rep
 from __future__ import annotations
 
 import os
-from typing import Any, ClassVar, Hashable
+from typing import Any, ClassVar, Hashable, Sequence
 
 import mujoco
 import numpy as np
@@ -304,14 +304,16 @@ class MazeEnv(PearGoalEnv):
             "start": (f["start_i"], f["start_j"]), "goal": (f["goal_i"], f["goal_j"]),
         }
 
-    def reflect(self, obs: np.ndarray, goal: np.ndarray, action: np.ndarray | None,
-                flip: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    def reflect(self, obs: np.ndarray, goals: Sequence[np.ndarray], action: np.ndarray | None,
+                flip: np.ndarray) -> tuple[np.ndarray, list[np.ndarray], np.ndarray | None]:
         """Rows (N, ...) mirrored about the grid's centre lines: ``flip`` (N,) bit 0 mirrors x, bit 1 mirrors
         y. A mirrored layout is one the generator could draw (wall and gate ranges are symmetric) and the
         mirrored motion is the same motion, so training rows can be mirrored to see four times as many
-        layouts (``augment=reflect``). Observation, goal (xyz) and action (a[:2] planar) are mirrored
-        together; the fingers' footprint is mirror-symmetric, so no transition changes its outcome."""
-        obs, goal = np.array(obs, dtype=np.float64), np.array(goal, dtype=np.float64)
+        layouts (``augment=reflect``). Observation, goal-space points (xyz: goals, subgoals) and action (a[:2]
+        planar) are mirrored together; the fingers' footprint is mirror-symmetric, so no transition changes
+        its outcome."""
+        obs = np.array(obs, dtype=np.float64)
+        goals = [np.array(g, dtype=np.float64) for g in goals]
         fx, fy = (flip & 1).astype(bool), (flip & 2).astype(bool)
         centre = np.array(GRID_CENTER)
 
@@ -320,7 +322,8 @@ class MazeEnv(PearGoalEnv):
             xy[fy, 1] = 2 * centre[1] - xy[fy, 1]
 
         mirror_xy(obs[:, :2])
-        mirror_xy(goal[:, :2])
+        for g in goals:
+            mirror_xy(g[:, :2])
         if self.obs_mode == "grid":
             grid = obs[:, 3:].reshape(-1, W, H)
             grid[fx] = grid[fx, ::-1, :]
@@ -337,7 +340,7 @@ class MazeEnv(PearGoalEnv):
             action = np.array(action)
             action[fx, 0] *= -1
             action[fy, 1] *= -1
-        return obs, goal, action
+        return obs, goals, action
 
     def wall_grid(self) -> np.ndarray:
         """(W, H) bool: True where a wall block stands (index [column i, row j])."""

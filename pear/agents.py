@@ -40,7 +40,7 @@ class EnvSpec:
     distance_fn: Callable[[np.ndarray, np.ndarray], np.ndarray]
     goal_low: np.ndarray
     goal_high: np.ndarray
-    #: the env's ``reflect(obs, goal, action, flip)`` (mirrored training rows, ``augment=reflect``), if any
+    #: the env's ``reflect(obs, goals, action, flip)`` (mirrored training rows, ``augment=reflect``), if any
     reflect: Callable | None = None
 
     @classmethod
@@ -215,10 +215,12 @@ class _AgentBase:
 
         def augment(b: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, np.ndarray]:
             flip = rng.integers(4, size=len(b["obs"]))
-            obs, goal, act = reflect(b["obs"], b["goal"], b["act"] if to_goal is None else None, flip)
-            if to_goal is not None:
-                act = from_goal(reflect(b["obs"], to_goal(b["act"]), None, flip)[1])
-            nxt = reflect(b["next_obs"], b["goal"], None, flip)[0]
+            if to_goal is None:
+                obs, (goal,), act = reflect(b["obs"], [b["goal"]], b["act"], flip)
+            else:
+                obs, (goal, sub), _ = reflect(b["obs"], [b["goal"], to_goal(b["act"])], None, flip)
+                act = from_goal(sub)
+            nxt = reflect(b["next_obs"], [], None, flip)[0]
             return {**b, "obs": obs, "goal": goal, "next_obs": nxt, "act": np.asarray(act, np.float32)}
         level.augment = augment
 

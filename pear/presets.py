@@ -123,7 +123,8 @@ class TrainConfig:
 CHOICES: dict[str, tuple[str, ...]] = {
     "il": ("none", "bc", "irl"), "il_high": ("", "none", "bc", "irl"), "relabel": ("adaptive", "fixed", "none"),
     "relabel_choose": ("last_reachable", "first_failing"), "relabel_action": ("prev", "init"),
-    "margin_level": ("low", "high"), "augment": ("none", "reflect"), "reward_source": ("env", "discriminator"), "high_q_low": ("gamma", "c"),
+    "margin_level": ("low", "high"), "augment": ("none", "reflect"), "reward_source": ("env", "discriminator"),
+    "high_q_low": ("gamma", "c"),
 }
 
 #: algorithm -> overrides; every entry must run end to end (see tests/test_train.py)

@@ -8,7 +8,8 @@ pass, so a regulariser never subclasses SAC or the trainer.
 Speed (SPEC §7): the twin critics are one batched matmul chain (``baddbmm`` over a leading head axis);
 the actor loss evaluates the critic with *detached* weights, so no critic weight gradient is computed
 and thrown away; critic, actor and temperature are stepped from a single ``backward()``; targets are
-updated with one fused ``_foreach_lerp_``; ReLUs run in place (about 10% here). Optional bf16 autocast uses the CPU's AMX/AVX512-BF16 units.
+updated with one fused ``_foreach_lerp_``; ReLUs run in place (about 10% here). Optional bf16 autocast
+uses the CPU's AMX/AVX512-BF16 units.
 """
 
 from __future__ import annotations

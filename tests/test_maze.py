@@ -287,15 +287,15 @@ def test_reflect_gives_the_mirrored_layouts_observation_and_motion(obs_mode):
         mirrored = _start_on(twin, _mirror_config(cfg, bool(flip & 1), bool(flip & 2)))
         f = np.array([flip])
         rows = lambda v: np.repeat(v[None], 12, axis=0)
-        o, g, a = env.reflect(rows(obs["observation"]), rows(obs["desired_goal"]), actions, np.full(12, flip))
+        o, (g,), a = env.reflect(rows(obs["observation"]), [rows(obs["desired_goal"])], actions, np.full(12, flip))
         np.testing.assert_allclose(o[0, 3:], mirrored["observation"][3:], atol=1e-9)
         np.testing.assert_allclose(o[0, :3], mirrored["observation"][:3], atol=2e-3)
         np.testing.assert_allclose(g[0], mirrored["desired_goal"], atol=1e-9)
         for k in range(12):
             p = env.step(actions[k])[0]["achieved_goal"]
             q = twin.step(a[k])[0]["achieved_goal"]
-        _, p_mirrored, _ = env.reflect(obs["observation"][None], p[None], None, f)
+        _, (p_mirrored,), _ = env.reflect(obs["observation"][None], [p[None]], None, f)
         np.testing.assert_allclose(p_mirrored[0], q, atol=5e-3)
-        back = env.reflect(*env.reflect(obs["observation"][None], obs["desired_goal"][None], actions[:1], f), f)
+        back = env.reflect(*env.reflect(obs["observation"][None], [obs["desired_goal"][None]], actions[:1], f), f)
         np.testing.assert_allclose(back[0][0], obs["observation"])
         np.testing.assert_allclose(back[2], actions[:1])

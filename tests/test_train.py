@@ -236,7 +236,7 @@ def test_augment_reflect_mirrors_maze_rows_and_needs_an_env_that_can(demos, tmp_
     raw = mix(agent.high.buffer.sample(64, np.random.default_rng(5)), None)
     out = agent.high.augment(raw, np.random.default_rng(6))
     flip = np.random.default_rng(6).integers(4, size=64)
-    want = env.reflect(raw["obs"], agent.to_goal(raw["act"]), None, flip)[1]
+    want = env.reflect(raw["obs"], [agent.to_goal(raw["act"])], None, flip)[1][0]
     np.testing.assert_allclose(agent.to_goal(out["act"]), np.clip(want, agent.spec.goal_low, agent.spec.goal_high),
                                atol=1e-5)
     moved = flip > 0
