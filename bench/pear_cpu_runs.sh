@@ -45,6 +45,8 @@ pear-bc maze maze_gates 1 pear-bc-maze-gates-s1
 pear-irl maze maze_gates 1 pear-irl-maze-gates-s1
 pear-bc maze maze 0 pear-bc-maze-reflect-s0 --set augment=reflect
 pear-irl maze maze 0 pear-irl-maze-reflect-s0 --set augment=reflect
+pear-bc maze maze 1 pear-bc-maze-reflect-s1 --set augment=reflect
+pear-irl maze maze 1 pear-irl-maze-reflect-s1 --set augment=reflect
 pear-bc maze maze_gates 0 pear-bc-maze-gates-reflect-s0 --set augment=reflect
 pear-irl maze maze_gates 0 pear-irl-maze-gates-reflect-s0 --set augment=reflect
 pear-bc maze maze_gates 1 pear-bc-maze-gates-reflect-s1 --set augment=reflect
