@@ -30,6 +30,9 @@ class TrainConfig:
     preset: str = _f("cpu", "size preset: cpu (learns in minutes on 2 cores) or paper (authors' sizes)")
     demos: str = _f("", "HDF5 demo file (train split is used)")
     n_demos: int = _f(100, "use at most this many successful train demos")
+    demo_tail: int = _f(-1, "keep this many steps of each demo after its first success (-1 = all); the experts "
+                        "hold still at the goal for the rest of the horizon (pick: 35 of 49 steps, 73% of the "
+                        "low level's expert rows), which an adversarial imitation term copies everywhere")
     steps: int = _f(100_000, "total environment steps")
     threads: int = _f(1, "torch.set_num_threads for this run")
     # --- structure

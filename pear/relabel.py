@@ -133,6 +133,10 @@ class DemoArrays:
                                                                               "desired_goal")}
         return cls(seq["observation"], seq["achieved_goal"], seq["desired_goal"], np.asarray(ep.actions))
 
+    def head(self, n: int) -> "DemoArrays":
+        """The first n transitions (all if shorter)."""
+        return DemoArrays(self.obs[:n + 1], self.ag[:n + 1], self.goal[:n + 1], self.actions[:n])
+
     def __len__(self) -> int:
         return len(self.obs)
 

@@ -68,7 +68,7 @@ def load_demos(cfg: TrainConfig) -> list[DemoArrays]:
     from pear.data.hdf5 import read_demos
     if not Path(cfg.demos).exists():
         raise UsageError(f"demo file not found: {cfg.demos}")
-    demos = demo_arrays(read_demos(cfg.demos, split="train"), cfg.n_demos)
+    demos = demo_arrays(read_demos(cfg.demos, split="train"), cfg.n_demos, cfg.demo_tail)
     if not demos and (cfg.il != "none" or cfg.relabel != "none"):
         raise DataError(f"{cfg.demos} holds no successful train-split demos")
     return demos

@@ -125,3 +125,21 @@ def test_subgoal_rows():
     np.testing.assert_array_equal(dg.ll["goal"][:, 0], [12, 12, 15, 15, 15, 16])
     np.testing.assert_array_equal(dg.ll["r"], [-1, 0, -1, -1, 0, 0])
     np.testing.assert_array_equal(dg.ll["act"][:, 0], np.arange(n))
+
+
+def test_demo_tail_cuts_after_first_success():
+    from types import SimpleNamespace
+
+    from pear.agents import demo_arrays
+    n = 8
+    obs = {k: np.arange(n, dtype=float)[:, None] for k in ("observation", "achieved_goal", "desired_goal")}
+    nxt = {k: v + 1 for k, v in obs.items()}
+    ok = SimpleNamespace(obs=obs, next_obs=nxt, actions=np.arange(n, dtype=float)[:, None], success=True,
+                         successes=np.array([0, 0, 1, 0, 1, 1, 1, 1], np.uint8))
+    failed = SimpleNamespace(**{**vars(ok), "success": False})
+    whole, = demo_arrays([failed, ok], 10)
+    assert len(whole) == n + 1
+    cut, = demo_arrays([ok, failed], 10, tail=2)  # first success after transition 2: keep 3 + 2 transitions
+    np.testing.assert_array_equal(cut.actions[:, 0], [0, 1, 2, 3, 4])
+    np.testing.assert_array_equal(cut.obs[:, 0], np.arange(6))
+    assert len(demo_arrays([ok], 10, tail=100)[0]) == n + 1

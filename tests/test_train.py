@@ -168,6 +168,23 @@ def test_checkpoint_load_reproduces_policy(demos, tmp_path):
     assert evaluate(trainer.eval_env, trainer.agent, "test", 4) == evaluate(loaded.eval_env, loaded.agent, "test", 4)
 
 
+@pytest.mark.parametrize("action", ["prev", "init"])
+def test_subgoal_scorer_matches_direct_critic_calls(demos, tmp_path, action):
+    """The batched scorer (inputs gathered from once-normalised demo states) gives the critic's values on
+    the directly built inputs, and the lockstep, per-demo and per-candidate relabelers agree."""
+    trainer = Trainer(_cfg("pear-irl", demos, steps=150, relabel_action=action, q_thresh=-2.0,
+                           relabel_normalize=False), tmp_path / "r")
+    trainer.run()
+    agent, low = trainer.agent, trainer.agent.low
+    d, init, cand = agent.demos[1], 2, np.array([3, 5, 8])
+    got, = agent.subgoal_scorer()([(1, init, cand)])
+    x = low.inputs(np.repeat(d.obs[init:init + 1], 3, 0), d.ag[cand])
+    a = low.mean_action(low.inputs(d.obs[cand - 1], d.ag[cand]) if action == "prev" else x)
+    np.testing.assert_array_equal(got, low.sac.q_values(x, a).numpy())
+    lists = [agent.subgoal_lists(mode) for mode in ("lockstep", "per_demo", "per_candidate")]
+    assert lists[0] == lists[1] == lists[2]
+
+
 @pytest.mark.parametrize("argv,code", [
     (["train", "--algo", "nope", "--env", ENV], 2),
     (["train", "--algo", "pear-bc", "--env", ENV, "--demos", "/nonexistent.h5"], 2),
