@@ -16,6 +16,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from pear.errors import DataError, UsageError
+from pear.run_files import CONFIG, ENV_FILE, METRICS
 
 
 @dataclass
@@ -42,9 +43,9 @@ class Run:
 def load_run(path: str | Path) -> Run:
     """Read one run folder (config.json + metrics.jsonl)."""
     path = Path(path)
-    cfg_file, met_file = path / "config.json", path / "metrics.jsonl"
+    cfg_file, met_file = path / CONFIG, path / METRICS
     if not cfg_file.exists() or not met_file.exists():
-        raise UsageError(f"{path} is not a run folder (needs config.json and metrics.jsonl)")
+        raise UsageError(f"{path} is not a run folder (needs {CONFIG} and {METRICS})")
     try:
         cfg = json.loads(cfg_file.read_text())
         rows = [json.loads(line) for line in met_file.read_text().splitlines() if line.strip()]
@@ -58,7 +59,7 @@ def load_run(path: str | Path) -> Run:
 def env_label(path: Path, env: str) -> str:
     """The env name, with the run's env options when it had any (``maze+goal_mode=fixed``), so that runs
     on different variants of one env are never pooled as seeds of the same curve."""
-    env_file = path / "env.json"
+    env_file = path / ENV_FILE
     if not env_file.exists():
         return env
     try:
@@ -95,10 +96,10 @@ def find_runs(roots: Iterable[str | Path]) -> list[Run]:
         root = Path(root)
         if not root.exists():
             raise UsageError(f"no such folder: {root}")
-        folders = [root] if (root / "metrics.jsonl").exists() else sorted(p.parent for p in root.rglob("metrics.jsonl"))
+        folders = [root] if (root / METRICS).exists() else sorted(p.parent for p in root.rglob(METRICS))
         runs.extend(load_run(f) for f in folders)
     if not runs:
-        raise UsageError("no run folders found (folders with config.json and metrics.jsonl)")
+        raise UsageError(f"no run folders found (folders with {CONFIG} and {METRICS})")
     return runs
 
 

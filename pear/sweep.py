@@ -31,11 +31,11 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
 from pear.errors import Interrupted, UsageError
+from pear.run_files import METRICS
 
 MARKER = "sweep_done.json"
 LOG = "sweep.log"
 LOCK = ".sweep.lock"
-METRICS = "metrics.jsonl"
 INTERRUPTED = "sweep interrupted; finished jobs are marked done, rerun the same command to resume"
 
 

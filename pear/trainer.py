@@ -25,10 +25,8 @@ from pear.agents import EnvSpec, demo_arrays, make_agent
 from pear.errors import DataError, UsageError
 from pear.presets import TrainConfig
 from pear.relabel import DemoArrays
+from pear.run_files import CHECKPOINT, CONFIG, ENV_FILE, METRICS, SNAPSHOTS  # noqa: F401 (re-exported)
 
-CONFIG, METRICS, CHECKPOINT, SNAPSHOTS = "config.json", "metrics.jsonl", "checkpoint.pt", "snapshots"
-#: the env options the run trained and evaluated with (from the demo file), for reports to tell variants apart
-ENV_FILE = "env.json"
 #: metrics that legitimately differ between otherwise identical runs
 TIMING_KEYS = ("wall_time", "relabel_time", "steps_per_s")
 
