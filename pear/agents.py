@@ -91,14 +91,6 @@ class Level:
         x = torch.as_tensor(np.concatenate([obs, goal], -1), dtype=torch.float32)
         return self.norm(x)
 
-    def inputs_parts(self, obs: np.ndarray, goal: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
-        """The two column blocks of :meth:`inputs` normalised separately (equal values): rows of each can
-        then be paired by gathering, without normalising every pair."""
-        k = obs.shape[-1]
-        norm = lambda v, sl: ((torch.as_tensor(v, dtype=torch.float32) - self.norm.mean[sl]) / self.norm.std[sl]
-                              ).clamp(-self.norm.clip, self.norm.clip)
-        return norm(obs, slice(0, k)), norm(goal, slice(k, None))
-
     def act(self, obs: np.ndarray, goal: np.ndarray, deterministic: bool) -> np.ndarray:
         return self.sac.actor.act(self.inputs(obs, goal), deterministic).numpy()
 
@@ -434,8 +426,7 @@ class HierarchicalAgent(_AgentBase):
         prev = self.cfg.relabel_action == "prev"
         starts = np.cumsum([0] + [len(d) - 1 for d in demos])  # first transition of each demo
         states = np.cumsum([0] + [len(d) for d in demos])       # first state of each demo
-        # every demo state's observation and achieved goal normalised once; a request's inputs are row gathers
-        obs_n, ag_n = low.inputs_parts(np.concatenate([d.obs for d in demos]), np.concatenate([d.ag for d in demos]))
+        obs_all, ag_all = np.concatenate([d.obs for d in demos]), np.concatenate([d.ag for d in demos])
         with torch.no_grad():
             a_prev = (low.mean_action(low.inputs(np.concatenate([d.obs[:-1] for d in demos]),
                                                  np.concatenate([d.ag[1:] for d in demos]))) if prev else None)
@@ -444,8 +435,7 @@ class HierarchicalAgent(_AgentBase):
             d, init = np.array([r[0] for r in requests]), np.array([r[1] for r in requests])
             counts = np.array([len(r[2]) for r in requests])
             cand = np.concatenate([r[2] for r in requests])
-            x = torch.cat([obs_n[torch.from_numpy(np.repeat(states[d] + init, counts))],
-                           ag_n[torch.from_numpy(np.repeat(states[d], counts) + cand)]], -1)
+            x = low.inputs(obs_all[np.repeat(states[d] + init, counts)], ag_all[np.repeat(states[d], counts) + cand])
             with torch.no_grad():
                 a = a_prev[torch.from_numpy(np.repeat(starts[d], counts) + cand - 1)] if prev else low.mean_action(x)
                 q = low.sac.q_values(x, a).numpy()

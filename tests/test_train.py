@@ -170,7 +170,7 @@ def test_checkpoint_load_reproduces_policy(demos, tmp_path):
 
 @pytest.mark.parametrize("action", ["prev", "init"])
 def test_subgoal_scorer_matches_direct_critic_calls(demos, tmp_path, action):
-    """The batched scorer (inputs gathered from once-normalised demo states) gives the critic's values on
+    """The batched scorer gives the critic's values on
     the directly built inputs, and the lockstep, per-demo and per-candidate relabelers agree."""
     trainer = Trainer(_cfg("pear-irl", demos, steps=150, relabel_action=action, q_thresh=-2.0,
                            relabel_normalize=False), tmp_path / "r")
