@@ -91,6 +91,14 @@ class Level:
         x = torch.as_tensor(np.concatenate([obs, goal], -1), dtype=torch.float32)
         return self.norm(x)
 
+    def inputs_parts(self, obs: np.ndarray | torch.Tensor, goal: np.ndarray | torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The two column blocks of :meth:`inputs`, normalised separately (the same values), so that rows
+        of each can be paired by gathering."""
+        k = obs.shape[-1]
+        norm = lambda v, cols: ((torch.as_tensor(v, dtype=torch.float32) - self.norm.mean[cols]) / self.norm.std[cols]
+                                ).clamp(-self.norm.clip, self.norm.clip)
+        return norm(obs, slice(0, k)), norm(goal, slice(k, None))
+
     def act(self, obs: np.ndarray, goal: np.ndarray, deterministic: bool) -> np.ndarray:
         return self.sac.actor.act(self.inputs(obs, goal), deterministic).numpy()
 
@@ -316,6 +324,7 @@ class HierarchicalAgent(_AgentBase):
         self._set_augment(self.low)
         self.hl_roll, self.ll_roll = _Rollout(), _Rollout()
         self.dg: SubgoalData | None = None
+        self._demo_rows: tuple[torch.Tensor, torch.Tensor] | None = None
         self.subgoal = np.zeros(g)
         self.subgoal_unit = np.zeros(g, np.float32)
         self.t = 0
@@ -422,26 +431,36 @@ class HierarchicalAgent(_AgentBase):
         ``relabel_action="prev"``: a_i = pi_L(s_{i-1}, s_i) (paper), computed for all demos at once up
         front; ``"init"``: a_i = pi_L(s_init, s_i) (authors' code), computed with the scores.
         """
-        low, demos = self.low, self.demos
-        prev = self.cfg.relabel_action == "prev"
-        starts = np.cumsum([0] + [len(d) - 1 for d in demos])  # first transition of each demo
-        states = np.cumsum([0] + [len(d) for d in demos])       # first state of each demo
-        obs_all, ag_all = np.concatenate([d.obs for d in demos]), np.concatenate([d.ag for d in demos])
-        with torch.no_grad():
-            a_prev = (low.mean_action(low.inputs(np.concatenate([d.obs[:-1] for d in demos]),
-                                                 np.concatenate([d.ag[1:] for d in demos]))) if prev else None)
+        low, prev = self.low, self.cfg.relabel_action == "prev"
+        states = np.cumsum([0] + [len(d) for d in self.demos])  # first state of each demo
+        # every demo state's observation and achieved goal normalised once per re-population; the critic
+        # takes each request's start state once (TwinQ.forward_shared), not once per candidate
+        obs_n, ag_n = low.inputs_parts(*self._demo_states())
+        with torch.no_grad():  # a_prev[s - 1] = pi_L(s_{s-1}, ag(s_s)); rows pairing two demos go unused
+            a_prev = low.mean_action(torch.cat([obs_n[:-1], ag_n[1:]], -1)) if prev else None
 
         def score_many(requests: list[tuple[int, int, np.ndarray]]) -> list[np.ndarray]:
             d, init = np.array([r[0] for r in requests]), np.array([r[1] for r in requests])
             counts = np.array([len(r[2]) for r in requests])
             cand = np.concatenate([r[2] for r in requests])
-            x = low.inputs(obs_all[np.repeat(states[d] + init, counts)], ag_all[np.repeat(states[d], counts) + cand])
+            own = torch.from_numpy(np.repeat(np.arange(len(requests)), counts))  # each candidate's request
+            x_init, g = obs_n[torch.from_numpy(states[d] + init)], ag_n[torch.from_numpy(np.repeat(states[d], counts) + cand)]
             with torch.no_grad():
-                a = a_prev[torch.from_numpy(np.repeat(starts[d], counts) + cand - 1)] if prev else low.mean_action(x)
-                q = low.sac.q_values(x, a).numpy()
+                if prev:
+                    a = a_prev[torch.from_numpy(np.repeat(states[d], counts) + cand - 1)]
+                else:
+                    a = low.mean_action(torch.cat([x_init[own], g], -1))
+                q = low.sac.q_values_shared(x_init, own, g, a).numpy()
             return np.split(q, np.cumsum(counts)[:-1])
 
         return score_many
+
+    def _demo_states(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """All demo states' observations and achieved goals, concatenated (float32, built once per run)."""
+        if self._demo_rows is None:
+            cat = lambda key: torch.as_tensor(np.concatenate([getattr(d, key) for d in self.demos]), dtype=torch.float32)
+            self._demo_rows = cat("obs"), cat("ag")
+        return self._demo_rows
 
     def window_cap(self) -> int | None:
         w = self.cfg.relabel_window

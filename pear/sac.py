@@ -124,6 +124,19 @@ class TwinQ(nn.Module):
             h = torch.baddbmm(b, h.relu_(), w)  # in place: the add/baddbmm backward needs no output
         return h.squeeze(-1).float()
 
+    def forward_shared(self, x_shared: torch.Tensor, rows: torch.Tensor, x_own: torch.Tensor,
+                       a: torch.Tensor) -> torch.Tensor:
+        """Q values (n, N) of the inputs [x_shared[rows], x_own, a] without building them: the first layer's
+        product with the shared columns is computed once per row of ``x_shared`` (relabeling scores many
+        candidate subgoals from one start state, whose observation is most of the input)."""
+        ws, bs = list(self.weights), list(self.biases)  # (slicing a ParameterList builds a new module)
+        k, own = x_shared.shape[-1], torch.cat([x_own, a], dim=-1)
+        h = torch.baddbmm(bs[0], own.expand(self.n, *own.shape), ws[0][:, k:])
+        h = h.add_(torch.bmm(x_shared.expand(self.n, *x_shared.shape), ws[0][:, :k]).index_select(1, rows))
+        for w, b in zip(ws[1:], bs[1:]):
+            h = torch.baddbmm(b, h.relu_(), w)
+        return h.squeeze(-1).float()
+
     def detached_params(self) -> list[torch.Tensor]:
         return [p.detach() for p in self.weights] + [p.detach() for p in self.biases]
 
@@ -243,3 +256,10 @@ class SAC(nn.Module):
         """min over critics (B,), the score adaptive relabeling uses."""
         with self._autocast():
             return self.critic(x, a).min(0).values
+
+    @torch.no_grad()
+    def q_values_shared(self, x_shared: torch.Tensor, rows: torch.Tensor, x_own: torch.Tensor,
+                        a: torch.Tensor) -> torch.Tensor:
+        """:meth:`q_values` of the inputs [x_shared[rows], x_own] (see :meth:`TwinQ.forward_shared`)."""
+        with self._autocast():
+            return self.critic.forward_shared(x_shared, rows, x_own, a).min(0).values
