@@ -132,6 +132,24 @@ class PearGoalEnv(gym.Env):
             _POOLS[key] = _draw_pool(self)
         return _POOLS[key]
 
+    def _layout(self, config: np.ndarray) -> np.ndarray:
+        """The part of a configuration that training must not share with a held-out one (default: all of
+        it; the maze: its walls and gates, whatever the start and goal cells)."""
+        return config
+
+    def sample_training_config(self, rng: np.random.Generator) -> np.ndarray:
+        """A fresh configuration from the env's generator whose layout is in neither the valid nor the
+        test split: training beyond the 100 train configurations keeps evaluation held out."""
+        key = (type(self), self._pool_variant())
+        if key not in _HELD_OUT:
+            pool = self.config_pool()
+            _HELD_OUT[key] = {np.round(self._layout(c), 6).tobytes() for s in ("valid", "test") for c in pool[s]}
+        for _ in range(1000):
+            config = np.asarray(self._sample_config(rng), dtype=np.float64)
+            if np.round(self._layout(config), 6).tobytes() not in _HELD_OUT[key]:
+                return config
+        raise RuntimeError(f"{self.name}: no configuration outside the held-out splits in 1000 draws")
+
     @property
     def dt(self) -> float:
         """Simulated seconds per env step (MuJoCo timestep x n_substeps); 1 / dt is the control rate."""
@@ -262,6 +280,8 @@ class PearGoalEnv(gym.Env):
 
 
 _POOLS: dict[tuple[type, Hashable], dict[str, np.ndarray]] = {}
+#: rounded layouts of the valid and test configurations, per pool (see sample_training_config)
+_HELD_OUT: dict[tuple[type, Hashable], set[bytes]] = {}
 
 
 def _draw_pool(env: PearGoalEnv) -> dict[str, np.ndarray]:

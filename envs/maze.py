@@ -202,6 +202,9 @@ class MazeEnv(PearGoalEnv):
             start, goal = (self._random_cell(rng, rooms[r]) for r in (r_start, r_goal))
         return np.array([wc, wr, *gates, *start, *goal], dtype=np.float64)
 
+    def _layout(self, config: np.ndarray) -> np.ndarray:
+        return config[:6]  # wall column, wall row, four gates
+
     @staticmethod
     def _rooms(wc: int, wr: int) -> list[tuple[int, int, int, int]]:
         """Inclusive cell ranges (i0, i1, j0, j1) of the four rooms."""

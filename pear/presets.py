@@ -34,6 +34,9 @@ class TrainConfig:
                         "hold still at the goal for the rest of the horizon (pick: 35 of 49 steps, 73% of the "
                         "low level's expert rows), which an adversarial imitation term copies everywhere")
     steps: int = _f(100_000, "total environment steps")
+    train_configs: str = _f("pool", "configurations of the online training episodes: pool (the 100 train-split "
+                            "ones the demos come from) or fresh (a new draw from the env's generator each "
+                            "episode, as the authors' envs reset; layouts of the valid and test splits excluded)")
     threads: int = _f(1, "torch.set_num_threads for this run")
     # --- structure
     levels: int = _f(2, "1 = flat agent, 2 = hierarchical (high level proposes a subgoal every c steps)")
@@ -127,7 +130,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "il": ("none", "bc", "irl"), "il_high": ("", "none", "bc", "irl"), "relabel": ("adaptive", "fixed", "none"),
     "relabel_choose": ("last_reachable", "first_failing"), "relabel_action": ("prev", "init"),
     "margin_level": ("low", "high"), "augment": ("none", "reflect"), "reward_source": ("env", "discriminator"),
-    "high_q_low": ("gamma", "c"),
+    "high_q_low": ("gamma", "c"), "train_configs": ("pool", "fresh"),
 }
 
 #: algorithm -> overrides; every entry must run end to end (see tests/test_train.py)

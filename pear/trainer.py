@@ -72,9 +72,11 @@ def load_demos(cfg: TrainConfig) -> list[DemoArrays]:
     return demos
 
 
-def rollout(env, agent, split: str, index: int, deterministic: bool, learn: bool) -> tuple[bool, float, int]:
-    """One episode on configuration (split, index): (final success, non-stationarity, env steps)."""
-    obs, _ = env.reset(options={"split": split, "index": int(index)})
+def rollout(env, agent, split: str, index: int, deterministic: bool, learn: bool,
+            config: np.ndarray | None = None) -> tuple[bool, float, int]:
+    """One episode on configuration (split, index), or on an explicit ``config``: (final success,
+    non-stationarity, env steps)."""
+    obs, _ = env.reset(options={"split": split, "index": int(index)} if config is None else {"config": config})
     agent.reset(obs)
     steps, terminated, truncated = 0, False, False
     while not (terminated or truncated):
@@ -147,6 +149,8 @@ class Trainer:
             make_base = factory
             factory = lambda: PrimitiveEnv(make_base(), max_steps=cfg.c or None)
         self.env, self.eval_env = factory(), factory()
+        if cfg.train_configs == "fresh" and not hasattr(self.env.unwrapped, "sample_training_config"):
+            raise UsageError(f"train_configs=fresh needs an env that draws fresh configurations; {cfg.env} does not")
         self.demos = list(demos) if demos is not None else load_demos(cfg)
         self.spec = EnvSpec.from_env(self.env, self.demos, cfg.c)
         self.agent = make_agent(cfg, self.spec, self.demos, self.rng)
@@ -240,7 +244,9 @@ class Trainer:
             if self.env_steps >= cfg.steps:
                 break
             index = self.rng.integers(100)
-            success, ns, steps = rollout(self.env, self.agent, "train", index, deterministic=False, learn=True)
+            config = self.env.unwrapped.sample_training_config(self.rng) if cfg.train_configs == "fresh" else None
+            success, ns, steps = rollout(self.env, self.agent, "train", index, deterministic=False, learn=True,
+                                         config=config)
             self.env_steps += steps
             self.episodes += 1
             self._train_success.append(float(success))

@@ -76,6 +76,19 @@ def test_pool_has_300_distinct_configurations_split_disjoint(env):
     fresh.close()
 
 
+def test_fresh_training_configurations_avoid_held_out_layouts(env):
+    """train_configs=fresh draws: reproducible per generator, never a valid/test layout, and playable."""
+    pool = env.config_pool()
+    held = {np.round(env._layout(c), 6).tobytes() for s in ("valid", "test") for c in pool[s]}
+    draws = [env.sample_training_config(np.random.default_rng(5)) for _ in range(2)]
+    np.testing.assert_array_equal(draws[0], draws[1])
+    rng = np.random.default_rng(0)
+    for config in [env.sample_training_config(rng) for _ in range(20)]:
+        assert np.round(env._layout(config), 6).tobytes() not in held
+    obs, info = env.reset(options={"config": config})
+    assert info["split"] == "custom" and env.observation_space.contains(obs)
+
+
 def test_truncates_at_horizon(env):
     env.reset(seed=0)
     for t in range(env.horizon):

@@ -299,3 +299,14 @@ def test_reflect_gives_the_mirrored_layouts_observation_and_motion(obs_mode):
         back = env.reflect(*env.reflect(obs["observation"][None], [obs["desired_goal"][None]], actions[:1], f), f)
         np.testing.assert_allclose(back[0][0], obs["observation"])
         np.testing.assert_allclose(back[2], actions[:1])
+
+
+def test_fresh_maze_layouts_share_no_walls_and_gates_with_held_out_ones():
+    """The maze's held-out unit is the layout: a fresh training draw never reuses the walls and gates of
+    a valid or test configuration, even with other start and goal cells (draws that would are redrawn)."""
+    env = MazeEnv()
+    pool = env.config_pool()
+    held = {tuple(c[:6]) for s in ("valid", "test") for c in pool[s]}
+    rng = np.random.default_rng(1)
+    layouts = {tuple(env.sample_training_config(rng)[:6]) for _ in range(2000)}
+    assert not layouts & held and len(layouts) > 1000  # thousands of layouts, not the pool's 100

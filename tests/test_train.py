@@ -258,3 +258,21 @@ def test_augment_reflect_mirrors_maze_rows_and_needs_an_env_that_can(demos, tmp_
                                atol=1e-5)
     moved = flip > 0
     assert not np.allclose(agent.to_goal(out["act"])[moved], agent.to_goal(raw["act"])[moved])
+
+
+def test_fresh_training_configurations(demos, tmp_path):
+    """train_configs=fresh: maze training episodes run on new layouts (the env's last reset was an explicit
+    configuration), the same seed gives the same metrics; an env that cannot draw them is a usage error."""
+    from pear.collect import collect
+    from pear.errors import UsageError
+
+    with pytest.raises(UsageError, match="fresh"):
+        Trainer(_cfg("pear-bc", demos, train_configs="fresh"), tmp_path / "pm")
+    path = tmp_path / "maze.h5"
+    collect("maze", 2, path)
+    over = {**SMALL, "demos": str(path), "steps": 450, "eval_every": 450, "repopulate_every": 450,
+            "train_configs": "fresh"}
+    trainer = Trainer(resolve("pear-bc", "maze", "cpu", over), tmp_path / "a")
+    rows = trainer.run()
+    assert trainer.env.configuration == ("custom", -1)
+    assert strip_timing(Trainer(resolve("pear-bc", "maze", "cpu", over), tmp_path / "b").run()) == strip_timing(rows)
