@@ -3,7 +3,9 @@
 # seed 0, on pick and on the default maze (random goals); seed 1 on that maze; maze with the authors' fixed
 # start and goal corners (goal_mode=fixed, the setting of the reference curves in SPEC §6); maze with the
 # gates observation (obs_mode=gates); and two pick diagnostics that give only one level the GAIL term
-# (il_high); maze with mirrored training rows (augment=reflect), also with the gates observation. The cpu preset runs pick in bf16 (where
+# (il_high); maze with mirrored training rows (augment=reflect), also with the gates observation; seed 1 on
+# pick; diagnostics (diag-*: demos cut after success, a stronger RL term, fresh training layouts, more
+# updates). The cpu preset runs pick in bf16 (where
 # the CPU has it) and maze in fp32; fp32/ and bf16/ hold the other precision of the same runs (the bf16
 # comparison), which the report leaves out. Demos are collected first when missing; training reads the env options from
 # the demo file. Each run's metrics.jsonl, config.json and env.json are copied to results/<run>/, and
@@ -53,6 +55,14 @@ pear-bc maze maze_gates 1 pear-bc-maze-gates-reflect-s1 --set augment=reflect
 pear-irl maze maze_gates 1 pear-irl-maze-gates-reflect-s1 --set augment=reflect
 pear-irl pick pick 0 diag-pick-irl-low --steps 20000 --set il_high=bc
 pear-bc pick pick 0 diag-pick-irl-high --steps 20000 --set il_high=irl
+pear-bc pick pick 1 pear-bc-pick-s1
+pear-irl pick pick 1 pear-irl-pick-s1
+pear-irl pick pick 0 diag-pick-irl-tail7 --steps 20000 --set demo_tail=7
+pear-irl pick pick 0 diag-pick-irl-low-tail7 --steps 20000 --set demo_tail=7 --set il_high=bc
+pear-irl pick pick 0 diag-pick-irl-low-rl01 --steps 20000 --set il_high=bc --set rl_scale=0.1
+pear-irl maze maze 0 diag-maze-irl-fresh --set train_configs=fresh
+pear-bc maze maze 0 diag-maze-bc-fresh --set train_configs=fresh
+pear-irl maze maze 0 diag-maze-irl-reflect-utd40 --set augment=reflect --set updates_per_episode=40
 pear-bc pick pick 0 fp32/pear-bc-pick-s0 --set bf16=false
 pear-irl pick pick 0 fp32/pear-irl-pick-s0 --set bf16=false
 pear-bc maze maze 0 bf16/pear-bc-maze-s0 --set bf16=true
