@@ -53,6 +53,8 @@ pear-bc maze maze_gates 0 pear-bc-maze-gates-reflect-s0 --set augment=reflect
 pear-irl maze maze_gates 0 pear-irl-maze-gates-reflect-s0 --set augment=reflect
 pear-bc maze maze_gates 1 pear-bc-maze-gates-reflect-s1 --set augment=reflect
 pear-irl maze maze_gates 1 pear-irl-maze-gates-reflect-s1 --set augment=reflect
+pear-bc maze maze_gates 2 pear-bc-maze-gates-reflect-s2 --set augment=reflect
+pear-irl maze maze_gates 2 pear-irl-maze-gates-reflect-s2 --set augment=reflect
 pear-irl pick pick 0 diag-pick-irl-low --steps 20000 --set il_high=bc
 pear-bc pick pick 0 diag-pick-irl-high --steps 20000 --set il_high=irl
 pear-bc pick pick 1 pear-bc-pick-s1
