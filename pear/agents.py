@@ -91,13 +91,13 @@ class Level:
         x = torch.as_tensor(np.concatenate([obs, goal], -1), dtype=torch.float32)
         return self.norm(x)
 
-    def inputs_parts(self, obs: np.ndarray | torch.Tensor, goal: np.ndarray | torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def inputs_parts(self, obs: np.ndarray | torch.Tensor,
+                     goal: np.ndarray | torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The two column blocks of :meth:`inputs`, normalised separately (the same values), so that rows
         of each can be paired by gathering."""
         k = obs.shape[-1]
-        norm = lambda v, cols: ((torch.as_tensor(v, dtype=torch.float32) - self.norm.mean[cols]) / self.norm.std[cols]
-                                ).clamp(-self.norm.clip, self.norm.clip)
-        return norm(obs, slice(0, k)), norm(goal, slice(k, None))
+        as_t = lambda v: torch.as_tensor(v, dtype=torch.float32)
+        return self.norm(as_t(obs), slice(0, k)), self.norm(as_t(goal), slice(k, None))
 
     def act(self, obs: np.ndarray, goal: np.ndarray, deterministic: bool) -> np.ndarray:
         return self.sac.actor.act(self.inputs(obs, goal), deterministic).numpy()
@@ -444,7 +444,8 @@ class HierarchicalAgent(_AgentBase):
             counts = np.array([len(r[2]) for r in requests])
             cand = np.concatenate([r[2] for r in requests])
             own = torch.from_numpy(np.repeat(np.arange(len(requests)), counts))  # each candidate's request
-            x_init, g = obs_n[torch.from_numpy(states[d] + init)], ag_n[torch.from_numpy(np.repeat(states[d], counts) + cand)]
+            x_init = obs_n[torch.from_numpy(states[d] + init)]
+            g = ag_n[torch.from_numpy(np.repeat(states[d], counts) + cand)]
             with torch.no_grad():
                 if prev:
                     a = a_prev[torch.from_numpy(np.repeat(states[d], counts) + cand - 1)]
@@ -458,7 +459,8 @@ class HierarchicalAgent(_AgentBase):
     def _demo_states(self) -> tuple[torch.Tensor, torch.Tensor]:
         """All demo states' observations and achieved goals, concatenated (float32, built once per run)."""
         if self._demo_rows is None:
-            cat = lambda key: torch.as_tensor(np.concatenate([getattr(d, key) for d in self.demos]), dtype=torch.float32)
+            cat = lambda key: torch.as_tensor(np.concatenate([getattr(d, key) for d in self.demos]),
+                                              dtype=torch.float32)
             self._demo_rows = cat("obs"), cat("ag")
         return self._demo_rows
 
@@ -534,8 +536,8 @@ def make_agent(cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng
 def demo_arrays(episodes: Sequence[Any], n: int, tail: int = -1) -> list[DemoArrays]:
     """At most n successful demos as state sequences (failed expert episodes are no supervision), each
     cut ``tail`` steps after its first successful step (-1: whole)."""
-    demos = [DemoArrays.from_episode(ep) for ep in episodes if ep.success][:n]
+    kept = [ep for ep in episodes if ep.success][:n]
+    demos = [DemoArrays.from_episode(ep) for ep in kept]
     if tail < 0:
         return demos
-    ends = [int(np.argmax(ep.successes)) + 1 + tail for ep in episodes if ep.success][:n]
-    return [d.head(end) for d, end in zip(demos, ends)]
+    return [d.head(int(np.argmax(ep.successes)) + 1 + tail) for d, ep in zip(demos, kept)]

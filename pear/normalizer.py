@@ -35,5 +35,6 @@ class Normalizer(nn.Module):
         # eps on the std (not the variance) keeps constant features (e.g. a fixed z) from exploding
         self.std.copy_(var.sqrt().clamp_min(self.eps).float())
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return ((x - self.mean) / self.std).clamp(-self.clip, self.clip)
+    def forward(self, x: torch.Tensor, cols: slice = slice(None)) -> torch.Tensor:
+        """Normalised ``x``; ``cols``: the features ``x`` holds, when it is a column block of the input."""
+        return ((x - self.mean[cols]) / self.std[cols]).clamp(-self.clip, self.clip)

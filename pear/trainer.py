@@ -243,8 +243,10 @@ class Trainer:
                     progress(self.env_steps, self.metrics[-1])
             if self.env_steps >= cfg.steps:
                 break
-            index = self.rng.integers(100)
-            config = self.env.unwrapped.sample_training_config(self.rng) if cfg.train_configs == "fresh" else None
+            if cfg.train_configs == "fresh":
+                index, config = -1, self.env.unwrapped.sample_training_config(self.rng)
+            else:
+                index, config = self.rng.integers(100), None
             success, ns, steps = rollout(self.env, self.agent, "train", index, deterministic=False, learn=True,
                                          config=config)
             self.env_steps += steps
