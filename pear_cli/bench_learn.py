@@ -43,7 +43,7 @@ def bench_update(
     repeats: int = typer.Option(5, "--repeats", help="Interleaved repeats; medians are reported."),
     threads: int = typer.Option(1, "--threads", help="torch threads for both."),
     bf16: Optional[bool] = typer.Option(None, "--bf16/--no-bf16", help="Also measure ours with bf16 autocast "
-                                        "[default: where the CPU has native bf16, as the cpu preset]."),
+                                        "\\[default: where the CPU has native bf16, as the cpu preset]."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Gradient updates/s of PEAR's SAC vs Stable-Baselines3's SAC.train(), same sizes, batch and threads."""
@@ -60,7 +60,7 @@ def bench_update(
 
 def bench_relabel(
     env: str = typer.Option(..., "--env", help="Environment short name."),
-    demos: Optional[Path] = typer.Option(None, "--demos", help="Demo file [default: data/<env>_demos.h5]."),
+    demos: Optional[Path] = typer.Option(None, "--demos", help="Demo file \\[default: data/<env>_demos.h5]."),
     n_demos: int = typer.Option(100, "--n-demos", help="Demos to relabel."),
     repeats: int = typer.Option(3, "--repeats", help="Interleaved repeats; medians are reported."),
     threads: int = typer.Option(1, "--threads", help="torch threads."),

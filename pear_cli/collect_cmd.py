@@ -20,13 +20,13 @@ def register(app: typer.Typer) -> None:
 def collect(
     env: str = typer.Option(..., "--env", help="Environment short name or id (see `pear envs`)."),
     episodes: int = typer.Option(100, "--episodes", "-n", help="Number of demos to keep."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output HDF5 file [default: data/<env>_demos.h5]."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output HDF5 file \\[default: data/<env>_demos.h5]."),
     seed: int = typer.Option(0, "--seed", help="Seed of the attempt plan (configuration order, reset seeds)."),
     split: str = typer.Option("train", "--split", help="Configuration split the expert runs on: train, valid or test."),
     keep_failed: bool = typer.Option(False, "--keep-failed", help="Also keep episodes where the expert failed."),
     resume: bool = typer.Option(False, "--resume", help="Continue an interrupted file (same env, kwargs, seed, split)."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing output file."),
-    max_attempts: Optional[int] = typer.Option(None, "--max-attempts", help="Stop after this many expert attempts [default: 3 x episodes]."),
+    max_attempts: Optional[int] = typer.Option(None, "--max-attempts", help="Stop after this many expert attempts \\[default: 3 x episodes]."),
     env_set: Optional[list[str]] = typer.Option(None, "--set", help="Environment constructor option key=value (repeatable)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON (no progress bar)."),
     formats: str = typer.Option("hdf5", "--format", help="Comma-separated: hdf5 (always written: the crash-safe "

@@ -22,10 +22,10 @@ def train(
     env: str = typer.Option(..., "--env", help="Environment short name (see `pear envs`)."),
     seed: int = typer.Option(0, "--seed", help="Seed of networks, exploration and sampling."),
     preset: str = typer.Option("cpu", "--preset", help="cpu (learns in minutes on 2 cores) or paper (authors' sizes)."),
-    steps: Optional[int] = typer.Option(None, "--steps", help="Total env steps [default: the preset's per-env value]."),
-    demos: Optional[Path] = typer.Option(None, "--demos", help="Demo HDF5 file [default: data/<env>_demos.h5]."),
+    steps: Optional[int] = typer.Option(None, "--steps", help="Total env steps \\[default: the preset's per-env value]."),
+    demos: Optional[Path] = typer.Option(None, "--demos", help="Demo HDF5 file \\[default: data/<env>_demos.h5]."),
     sets: Optional[list[str]] = typer.Option(None, "--set", help="Override any config field, key=value (repeatable)."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Run folder [default: runs/<algo>-<env>-s<seed>]."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Run folder \\[default: runs/<algo>-<env>-s<seed>]."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run folder's checkpoint."),
     as_json: bool = typer.Option(False, "--json", help="Print the metrics rows as JSON (no progress bar)."),
 ) -> None:

@@ -20,6 +20,24 @@ def test_version_and_help(capsys):
         assert cmd in out
 
 
+def test_help_texts_keep_their_bracketed_notes():
+    """Rich reads "[default: ...]" in a help string as markup and drops it: every option's note must be
+    escaped ("\\[default: ...]") so that `--help` shows it."""
+    import click
+    import typer
+
+    from pear_cli.app import app
+
+    def walk(cmd: click.Command):
+        yield cmd
+        for sub in getattr(cmd, "commands", {}).values():
+            yield from walk(sub)
+
+    raw = [f"{cmd.name} {p.name}" for cmd in walk(typer.main.get_command(app)) for p in cmd.params
+           if "[" in (getattr(p, "help", None) or "").replace("\\[", "")]
+    assert not raw
+
+
 def test_envs_json_lists_every_registered_env(capsys):
     assert run(["envs", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
