@@ -28,6 +28,8 @@ def train(
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Run folder \\[default: runs/<algo>-<env>-s<seed>]."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run folder's checkpoint."),
     as_json: bool = typer.Option(False, "--json", help="Print the metrics rows as JSON (no progress bar)."),
+    show_config: bool = typer.Option(False, "--show-config", help="Print the resolved configuration (every field, "
+                                     "its value and what it does) and exit without training; with --json as JSON."),
 ) -> None:
     """Train with the one shared loop; writes config.json, metrics.jsonl and checkpoint.pt to the run folder."""
     from pear.presets import resolve
@@ -42,6 +44,9 @@ def train(
     if demos is not None:
         overrides["demos"] = str(demos)
     cfg = resolve(algo, env, preset, overrides)
+    if show_config:
+        _print_config(cfg, as_json)
+        return
     out = out or Path("runs") / f"{algo}-{env}-s{seed}"
     if (out / CHECKPOINT).exists() and not resume:
         raise UsageError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
@@ -68,4 +73,21 @@ def train(
                 "relabel_time"):
         v = last.get(key)
         table.add_row(key, f"{v:.3f}" if isinstance(v, float) else str(v))
+    out_console.print(table)
+
+
+def _print_config(cfg, as_json: bool) -> None:
+    """Every TrainConfig field as resolved (defaults <- algorithm <- preset <- per-env values <- --set)."""
+    import dataclasses
+
+    from rich.markup import escape
+
+    if as_json:
+        print_json(dataclasses.asdict(cfg))
+        return
+    table = Table(title=f"{cfg.algo} on {cfg.env}, preset {cfg.preset}")
+    for col in ("field", "value", "help"):
+        table.add_column(col, overflow="fold")
+    for f in dataclasses.fields(cfg):
+        table.add_row(f.name, escape(str(getattr(cfg, f.name))), escape(f.metadata.get("help", "")))
     out_console.print(table)

@@ -185,6 +185,15 @@ def test_subgoal_scorer_matches_direct_critic_calls(demos, tmp_path, action):
     assert lists[0] == lists[1] == lists[2]
 
 
+def test_show_config_prints_the_resolved_fields_and_trains_nothing(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli(["train", "--algo", "pear-bc", "--env", "maze", "--set", "psi=0.5", "--show-config", "--json"]) == 0
+    cfg = json.loads(capsys.readouterr().out)
+    assert (cfg["algo"], cfg["il"], cfg["rl_scale"], cfg["psi"], cfg["bf16"]) == ("pear-bc", "bc", 0.1, 0.5, False)
+    assert cli(["train", "--algo", "pear-irl", "--env", "pick", "--show-config"]) == 0
+    assert "disc_lr" in capsys.readouterr().out and not (tmp_path / "runs").exists()
+
+
 @pytest.mark.parametrize("argv,code", [
     (["train", "--algo", "nope", "--env", ENV], 2),
     (["train", "--algo", "pear-bc", "--env", ENV, "--demos", "/nonexistent.h5"], 2),
