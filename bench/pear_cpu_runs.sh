@@ -39,6 +39,8 @@ pear-bc maze maze 0 pear-bc-maze-s0
 pear-irl maze maze 0 pear-irl-maze-s0
 pear-bc maze maze 1 pear-bc-maze-s1
 pear-irl maze maze 1 pear-irl-maze-s1
+pear-bc maze maze 2 pear-bc-maze-s2
+pear-irl maze maze 2 pear-irl-maze-s2
 pear-bc maze maze_fixed 0 pear-bc-maze-fixed-s0
 pear-irl maze maze_fixed 0 pear-irl-maze-fixed-s0
 pear-bc maze maze_gates 0 pear-bc-maze-gates-s0
@@ -49,6 +51,8 @@ pear-bc maze maze 0 pear-bc-maze-reflect-s0 --set augment=reflect
 pear-irl maze maze 0 pear-irl-maze-reflect-s0 --set augment=reflect
 pear-bc maze maze 1 pear-bc-maze-reflect-s1 --set augment=reflect
 pear-irl maze maze 1 pear-irl-maze-reflect-s1 --set augment=reflect
+pear-bc maze maze 2 pear-bc-maze-reflect-s2 --set augment=reflect
+pear-irl maze maze 2 pear-irl-maze-reflect-s2 --set augment=reflect
 pear-bc maze maze_gates 0 pear-bc-maze-gates-reflect-s0 --set augment=reflect
 pear-irl maze maze_gates 0 pear-irl-maze-gates-reflect-s0 --set augment=reflect
 pear-bc maze maze_gates 1 pear-bc-maze-gates-reflect-s1 --set augment=reflect
