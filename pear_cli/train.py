@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
 
 import typer
 from rich.table import Table
 
 from pear.errors import UsageError
 from pear_cli.common import err_console, out_console, parse_sets, print_json, progress_bar
+
+if TYPE_CHECKING:
+    from pear.presets import TrainConfig
 
 
 def register(app: typer.Typer) -> None:
@@ -76,7 +79,7 @@ def train(
     out_console.print(table)
 
 
-def _print_config(cfg, as_json: bool) -> None:
+def _print_config(cfg: "TrainConfig", as_json: bool) -> None:
     """Every TrainConfig field as resolved (defaults <- algorithm <- preset <- per-env values <- --set)."""
     import dataclasses
 
