@@ -69,6 +69,8 @@ pear-irl pick pick 0 diag-pick-irl-low-rl01 --steps 20000 --set il_high=bc --set
 pear-irl maze maze 0 diag-maze-irl-fresh --set train_configs=fresh
 pear-bc maze maze 0 diag-maze-bc-fresh --set train_configs=fresh
 pear-irl maze maze 0 diag-maze-irl-reflect-utd40 --set augment=reflect --set updates_per_episode=40
+pear-bc maze maze 0 diag-maze-pear-bc-reflect-h3x256 --set augment=reflect --set hidden=256,256,256
+pear-irl maze maze 0 diag-maze-pear-irl-reflect-h3x256 --set augment=reflect --set hidden=256,256,256
 pear-bc pick pick 0 fp32/pear-bc-pick-s0 --set bf16=false
 pear-irl pick pick 0 fp32/pear-irl-pick-s0 --set bf16=false
 pear-bc maze maze 0 bf16/pear-bc-maze-s0 --set bf16=true
