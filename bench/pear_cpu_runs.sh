@@ -66,6 +66,8 @@ pear-irl pick pick 1 pear-irl-pick-s1
 pear-irl pick pick 0 diag-pick-irl-tail7 --steps 20000 --set demo_tail=7
 pear-irl pick pick 0 diag-pick-irl-low-tail7 --steps 20000 --set demo_tail=7 --set il_high=bc
 pear-irl pick pick 0 diag-pick-irl-low-rl01 --steps 20000 --set il_high=bc --set rl_scale=0.1
+pear-irl pick pick 0 diag-pick-irl-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10
+pear-irl pick pick 0 diag-pick-irl-low-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10 --set il_high=bc
 pear-irl maze maze 0 diag-maze-irl-fresh --set train_configs=fresh
 pear-bc maze maze 0 diag-maze-bc-fresh --set train_configs=fresh
 pear-irl maze maze 0 diag-maze-irl-reflect-utd40 --set augment=reflect --set updates_per_episode=40
