@@ -5,7 +5,7 @@ first 90 train demos of a file, normalised with their own statistics; a tanh-Gau
 trained by the project's BCTerm or GAILTerm alone on batches of expert rows; squared action error of the
 deterministic action on the held-out last 10 demos. Usage:
 
-    python bench/il_precision.py data/pick_demos.h5 --c 7 --updates 3000 --batch 32 --gp 0 10
+    python bench/il_precision.py data/pick_demos.h5 --c 7 --updates 3000 --batch 32 --gp 0 10 --beta1 0.9 0.5
 """
 
 from __future__ import annotations
@@ -32,12 +32,14 @@ def rows(demos: list[DemoArrays], c: int) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(x, np.float32), np.asarray(a, np.float32)
 
 
-def fit(term_name: str, x: torch.Tensor, a: torch.Tensor, updates: int, batch: int, gp: float, seed: int):
-    """Train an actor with one IL term; returns (actor, seconds)."""
+def fit(term_name: str, x: torch.Tensor, a: torch.Tensor, updates: int, batch: int, gp: float, seed: int,
+        beta1: float = 0.9):
+    """Train an actor with one IL term (Adam beta1 of actor and discriminator: ``beta1``); returns (actor, seconds)."""
     torch.manual_seed(seed)
     actor = Actor(x.shape[1], a.shape[1], (256, 256))
-    opt = torch.optim.Adam(actor.parameters(), lr=1e-3)
-    term = BCTerm(1.0) if term_name == "bc" else GAILTerm(x.shape[1], a.shape[1], (256, 256), 1.0, 1e-3, gp=gp)
+    opt = torch.optim.Adam(actor.parameters(), lr=1e-3, betas=(beta1, 0.999))
+    term = (BCTerm(1.0) if term_name == "bc"
+            else GAILTerm(x.shape[1], a.shape[1], (256, 256), 1.0, 1e-3, gp=gp, beta1=beta1))
     gen = torch.Generator().manual_seed(seed)
     t0 = time.perf_counter()
     for _ in range(updates):
@@ -63,6 +65,8 @@ def main() -> None:
     p.add_argument("--updates", type=int, default=3000, help="gradient steps per term")
     p.add_argument("--batch", type=int, default=32, help="expert rows per step (cpu preset: 32)")
     p.add_argument("--gp", type=float, nargs="*", default=[0.0, 10.0], help="GAIL gradient-penalty weights to try")
+    p.add_argument("--beta1", type=float, nargs="*", default=[0.9, 0.5],
+                   help="Adam beta1 values to try for GAIL's actor and discriminator (BC keeps 0.9)")
     p.add_argument("--seed", type=int, default=0, help="seed of the networks and batches")
     args = p.parse_args()
     torch.set_num_threads(1)
@@ -72,10 +76,10 @@ def main() -> None:
     xtr, xte = (np.clip((v - mu) / sd, -5, 5) for v in (xtr, xte))
     xtr, atr, xte, ate = map(torch.from_numpy, (xtr, atr, xte, ate))
     print(f"{len(xtr)} train rows, {len(xte)} held-out rows, action variance {ate.var(0).sum():.3f}")
-    for name, gp in [("bc", 0.0)] + [("gail", g) for g in args.gp]:
-        actor, secs = fit(name, xtr, atr, args.updates, args.batch, gp, args.seed)
+    for name, gp, beta1 in [("bc", 0.0, 0.9)] + [("gail", g, b) for b in args.beta1 for g in args.gp]:
+        actor, secs = fit(name, xtr, atr, args.updates, args.batch, gp, args.seed, beta1)
         mse = (actor.act(xte, True) - ate).square().sum(-1).mean().item()
-        print(f"{name:5s} gp={gp:<5g} held-out squared error {mse:.4f}  ({secs:.0f} s)")
+        print(f"{name:5s} gp={gp:<5g} beta1={beta1:<4g} held-out squared error {mse:.4f}  ({secs:.0f} s)")
 
 
 if __name__ == "__main__":

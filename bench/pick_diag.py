@@ -9,7 +9,9 @@ Two measurements for a run folder (checkpoint):
 2. Rollouts with the deterministic actor on N test configurations, phase by phase: the grip site came
    within 2 cm of the block, the fingers closed there (opening < 0.06 with the block between them), the
    block was lifted 2 cm, success; the closest approach (median over episodes) and the mean finger
-   action while the grip site is within 2 cm of the block (-1 closes).
+   action while the grip site is within 2 cm of the block (-1 closes); for the failed episodes, the
+   median final distance of the block to the goal and the share that dropped the block (lifted, then
+   back within 1 cm of the table at the end).
 Usage:
 
     python bench/pick_diag.py runs/pear-irl-pick-s0 --episodes 30
@@ -40,6 +42,7 @@ def rollouts(trainer, episodes: int) -> str:
     env, agent = trainer.eval_env, trainer.agent
     phases = np.zeros((episodes, 4), bool)
     closest, grip_near = np.full(episodes, np.inf), []
+    final_dist, dropped = np.zeros(episodes), np.zeros(episodes, bool)
     for i in range(episodes):
         obs, _ = env.reset(options={"split": "test", "index": i})
         agent.reset(obs)
@@ -59,10 +62,15 @@ def rollouts(trainer, episodes: int) -> str:
             agent.observe(obs, a, next_obs, term, trunc, learn=False)
             obs, done = next_obs, term or trunc
         phases[i, 3] = env.success(obs["achieved_goal"], obs["desired_goal"])
+        final_dist[i] = env.goal_distance(obs["achieved_goal"], obs["desired_goal"])
+        dropped[i] = phases[i, 2] and env.object_position()[2] < z0 + 0.01
     grip = f"{np.mean(grip_near):+.2f}" if grip_near else "n/a"
+    failed = ~phases[:, 3]
+    fails = (f"; failed episodes: final block-goal distance median {np.median(final_dist[failed]) * 100:.1f} cm, "
+             f"dropped the block {dropped[failed].mean():.2f}") if failed.any() else ""
     return (f"test rollouts ({episodes}): reached {phases[:, 0].mean():.2f}, closed at the block "
             f"{phases[:, 1].mean():.2f}, lifted {phases[:, 2].mean():.2f}, success {phases[:, 3].mean():.2f}; "
-            f"closest approach median {np.median(closest) * 100:.1f} cm; finger action near the block {grip}")
+            f"closest approach median {np.median(closest) * 100:.1f} cm; finger action near the block {grip}{fails}")
 
 
 def main() -> None:

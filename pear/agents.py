@@ -72,14 +72,16 @@ class Level:
         il = cfg.il if il is None else il
         self.cfg = cfg
         self.norm = Normalizer(x_dim)
-        self.sac = SAC(x_dim, act_dim, sac_cfg)
         if cfg.reward_source == "discriminator" and il != "irl":
             raise UsageError("reward_source=discriminator needs il=irl (the discriminator gives the reward)")
         dac = cfg.reward_source == "discriminator"
+        if il == "irl" and not dac:  # the actor is the discriminator's generator
+            sac_cfg = dataclasses.replace(sac_cfg, actor_beta1=cfg.gan_beta1)
+        self.sac = SAC(x_dim, act_dim, sac_cfg)
         self.terms = make_terms(il, cfg.psi, x_dim, act_dim, q_filter=cfg.bc_qfilter,
                                 disc_hidden=tuple(cfg.hidden), disc_lr=cfg.disc_lr, disc_gp=cfg.disc_gp,
                                 margin_weight=cfg.margin_weight if margin else None,
-                                disc_negatives="online" if dac else "policy")
+                                disc_negatives="online" if dac else "policy", disc_beta1=cfg.gan_beta1)
         #: DAC: the discriminator whose reward replaces the env's in every critic batch
         self.reward_term = next(t for t in self.terms if isinstance(t, GAILTerm)) if dac else None
         self.buffer = HERBuffer(capacity, obs_dim, goal_dim, act_dim, reward_fn, cfg.her_k)
@@ -182,7 +184,8 @@ class _Rollout:
             obs, goal = np.asarray(self.obs), np.asarray(self.goal)
             level.buffer.add_episode(obs, np.asarray(self.ag), goal, np.asarray(self.act), np.asarray(self.term),
                                      np.asarray(self.bonus, np.float32))
-            level.observe_inputs(obs[:-1], goal)
+            if level.cfg.norm_inputs == "all":
+                level.observe_inputs(obs[:-1], goal)
         self.start(self.obs[-1], self.ag[-1])
 
 
@@ -194,6 +197,8 @@ class _AgentBase:
     def __init__(self, cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator) -> None:
         self.cfg, self.spec, self.demos, self.rng = cfg, spec, list(demos), rng
         self.relabel_seconds = 0.0
+        if cfg.norm_inputs == "demos" and not self.demos:
+            raise UsageError("norm_inputs=demos needs demos (--demos FILE.h5): the normalisers would have no statistics")
 
     def update(self, n: int) -> dict[str, float]:
         """n gradient steps of every level (in ``levels`` order); mean of the logged losses per level."""

@@ -38,6 +38,10 @@ class TrainConfig:
                             "ones the demos come from) or fresh (a new draw from the env's generator each "
                             "episode, as the authors' envs reset; layouts of the valid and test splits excluded)")
     threads: int = _f(1, "torch.set_num_threads for this run")
+    norm_inputs: str = _f("all", "what the input normalisers' statistics come from: all (the demos' and every online "
+                          "input, as the authors) or demos (the demos' only, fixed from the start: online inputs "
+                          "outside them clip at 5 std, and the expert rows keep their spread, which the GAIL term's "
+                          "precision needs; pick: exploration widens the gripper-block offset's std 4x)")
     # --- structure
     levels: int = _f(2, "1 = flat agent, 2 = hierarchical (high level proposes a subgoal every c steps)")
     c: int = _f(0, "high-level period in env steps; 0 = the environment's c")
@@ -79,6 +83,8 @@ class TrainConfig:
     bc_qfilter: bool = _f(False, "Q-filter the BC term (authors' code)")
     disc_lr: float = _f(1e-3, "discriminator learning rate")
     disc_gp: float = _f(0.0, "gradient penalty weight on the discriminators (0 = off)")
+    gan_beta1: float = _f(0.9, "Adam beta1 of the discriminators and, with il=irl, of the actors they train (0.9 = "
+                          "Adam's default; 0.5 = GAN practice: less momentum, less rotation around the equilibrium)")
     reward_source: str = _f("env", "critic reward: env (sparse, HER-relabeled) or discriminator (DAC: il=irl's "
                             "discriminator, trained on expert vs online rows, no IL term on the actor)")
     bc_only: bool = _f(False, "no RL: actors trained by the BC term alone (bc, hbc baselines)")
@@ -131,6 +137,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "relabel_choose": ("last_reachable", "first_failing"), "relabel_action": ("prev", "init"),
     "margin_level": ("low", "high"), "augment": ("none", "reflect"), "reward_source": ("env", "discriminator"),
     "high_q_low": ("gamma", "c"), "train_configs": ("pool", "fresh"),
+    "norm_inputs": ("all", "demos"),
 }
 
 #: algorithm -> overrides; every entry must run end to end (see tests/test_train.py)

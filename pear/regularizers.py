@@ -51,16 +51,18 @@ class GAILTerm(LossTerm):
     generator term psi * (D(s_E, pi(s_E)) - 1)^2 on the actor. ``negatives="online"`` (DAC): the batch's
     online (s, a) rows, no actor term; the actor learns from a critic trained on :meth:`reward`.
     ``deterministic``: the policy's action is its mean tanh(mu) (default), else a reparameterised sample
-    (whose noise can hide the mean's error from the discriminator); ``gp``: weight of a gradient penalty."""
+    (whose noise can hide the mean's error from the discriminator); ``gp``: weight of a gradient penalty;
+    ``beta1``: Adam's beta1 for D (momentum feeds the GAN's rotation around its equilibrium: 0.5 is the
+    usual GAN setting, 0.9 Adam's default)."""
 
     def __init__(self, x_dim: int, act_dim: int, hidden: tuple[int, ...], psi: float, lr: float,
-                 deterministic: bool = True, gp: float = 0.0, negatives: str = "policy") -> None:
+                 deterministic: bool = True, gp: float = 0.0, negatives: str = "policy", beta1: float = 0.9) -> None:
         super().__init__()
         if negatives not in ("policy", "online"):
             raise ValueError(f"unknown negatives {negatives!r}")
         self.psi, self.deterministic, self.gp, self.negatives = psi, deterministic, gp, negatives
         self.disc = mlp(x_dim + act_dim, hidden, 1)
-        self.optimizer = torch.optim.Adam(self.disc.parameters(), lr=lr)
+        self.optimizer = torch.optim.Adam(self.disc.parameters(), lr=lr, betas=(beta1, 0.999))
 
     @torch.no_grad()
     def reward(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
@@ -131,14 +133,15 @@ class MarginTerm(LossTerm):
 
 def make_terms(il: str, psi: float, x_dim: int, act_dim: int, *, q_filter: bool, disc_hidden: tuple[int, ...],
                disc_lr: float, margin_weight: float | None, disc_gp: float = 0.0,
-               disc_negatives: str = "policy") -> nn.ModuleList:
+               disc_negatives: str = "policy", disc_beta1: float = 0.9) -> nn.ModuleList:
     """The loss terms of one level: the IL term of ``il`` ("none", "bc", "irl") and optionally the margin;
     ``disc_negatives`` is the GAIL discriminator's negative rows ("online" = DAC's reward discriminator)."""
     terms: list[LossTerm] = []
     if il == "bc":
         terms.append(BCTerm(psi, q_filter))
     elif il == "irl":
-        terms.append(GAILTerm(x_dim, act_dim, disc_hidden, psi, disc_lr, gp=disc_gp, negatives=disc_negatives))
+        terms.append(GAILTerm(x_dim, act_dim, disc_hidden, psi, disc_lr, gp=disc_gp, negatives=disc_negatives,
+                              beta1=disc_beta1))
     elif il != "none":
         raise ValueError(f"unknown il {il!r}")
     if margin_weight is not None:

@@ -41,6 +41,7 @@ class SACConfig:
     q_normalize: bool = field(default=False, metadata={"help": "divide the RL actor loss by mean |Q| (TD3+BC style), so "
                                                            "its weight against the IL terms stays fixed as Q grows"})
     action_l2: float = field(default=0.0, metadata={"help": "weight of the mean squared action penalty on the actor"})
+    actor_beta1: float = field(default=0.9, metadata={"help": "Adam beta1 of the actor (0.5 where it is a GAN's generator)"})
     bf16: bool = field(default=False, metadata={"help": "bf16 autocast for forward passes (CPU AMX/AVX512-BF16)"})
 
 
@@ -177,7 +178,8 @@ class SAC(nn.Module):
         self.log_alpha = nn.Parameter(torch.tensor(math.log(cfg.alpha) if cfg.alpha > 0 else -math.inf),
                                       requires_grad=cfg.autotune)
         self.target_entropy = cfg.target_entropy if cfg.target_entropy is not None else -float(act_dim)
-        groups = [{"params": self.actor.parameters()}, {"params": self.critic.parameters()}]
+        groups = [{"params": self.actor.parameters(), "betas": (cfg.actor_beta1, 0.999)},
+                  {"params": self.critic.parameters()}]
         if cfg.autotune:
             groups.append({"params": [self.log_alpha]})
         self.optimizer = torch.optim.Adam(groups, lr=cfg.lr, fused=True)

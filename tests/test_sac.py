@@ -133,10 +133,10 @@ def test_normalizer():
     assert out[0, 0].item() == 5.0 and out[0, 1].item() == 0.0
 
 
-def _imitation_gap(term_factory, steps=300):
+def _imitation_gap(term_factory, steps=300, actor_beta1=0.9):
     """Train an actor with only an IL term (rl_scale 0) toward a fixed expert mapping; return the gap."""
     torch.manual_seed(0)
-    sac = SAC(3, 2, SACConfig(hidden=(32, 32), lr=3e-3, rl_scale=0.0))
+    sac = SAC(3, 2, SACConfig(hidden=(32, 32), lr=3e-3, rl_scale=0.0, actor_beta1=actor_beta1))
     term = term_factory()
     x = torch.randn(256, 3)
     a_e = torch.tanh(x[:, :2] * 1.5)
@@ -156,6 +156,22 @@ def test_bc_moves_policy_toward_expert():
 def test_gail_moves_policy_toward_expert():
     before, after = _imitation_gap(lambda: GAILTerm(3, 2, (32, 32), psi=1.0, lr=1e-3), steps=600)
     assert after < 0.5 * before
+
+
+def test_gan_momentum_setting_imitates_closer():
+    """Adam beta1 0.5 on generator (actor) and discriminator damps the GAN's rotation around its
+    equilibrium: the same 600 updates end closer to the expert (0.011 vs 0.061 here)."""
+    _, default = _imitation_gap(lambda: GAILTerm(3, 2, (32, 32), psi=1.0, lr=1e-3), steps=600)
+    _, damped = _imitation_gap(lambda: GAILTerm(3, 2, (32, 32), psi=1.0, lr=1e-3, beta1=0.5), steps=600,
+                               actor_beta1=0.5)
+    assert damped < 0.5 * default
+
+
+def test_actor_beta1_is_the_actor_groups_only():
+    sac = SAC(3, 2, SACConfig(hidden=(8,), actor_beta1=0.5))
+    actor_group, critic_group = sac.optimizer.param_groups
+    assert actor_group["betas"] == (0.5, 0.999) and critic_group["betas"] == (0.9, 0.999)
+    assert GAILTerm(3, 2, (8,), psi=1.0, lr=1e-3, beta1=0.5).optimizer.param_groups[0]["betas"] == (0.5, 0.999)
 
 
 def test_q_filter_keeps_only_rows_where_expert_beats_policy():

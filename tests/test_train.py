@@ -73,6 +73,24 @@ def test_il_high_sets_the_high_levels_term_only(demos, tmp_path):
     assert np.isfinite(rows[-1]["high/bc"]) and np.isfinite(rows[-1]["low/disc"])
 
 
+def test_gan_beta1_reaches_the_gail_levels_actor_and_discriminator_only(demos, tmp_path):
+    trainer = Trainer(_cfg("pear-irl", demos, il_high="bc", gan_beta1=0.5), tmp_path / "b")
+    beta1 = lambda opt: opt.param_groups[0]["betas"][0]
+    high, low = trainer.agent.high, trainer.agent.low
+    assert beta1(high.sac.optimizer) == 0.9 and beta1(low.sac.optimizer) == 0.5
+    assert beta1(next(t for t in low.terms if isinstance(t, GAILTerm)).optimizer) == 0.5
+
+
+@pytest.mark.parametrize("source", ["all", "demos"])
+def test_norm_inputs_demos_keeps_the_demo_statistics(source, demos, tmp_path):
+    """norm_inputs=demos: the normalisers hold the demos' statistics only, unchanged by online episodes."""
+    trainer = Trainer(_cfg("pear-irl", demos, norm_inputs=source), tmp_path / source)
+    before = [lv.norm.count.item() for lv in trainer.agent.levels]
+    trainer.run()
+    after = [lv.norm.count.item() for lv in trainer.agent.levels]
+    assert (after == before) == (source == "demos") and min(before) > 0
+
+
 def test_same_seed_same_metrics_other_seed_differs(demos, tmp_path):
     a = Trainer(_cfg("pear-irl", demos), tmp_path / "a").run()
     b = Trainer(_cfg("pear-irl", demos), tmp_path / "b").run()
