@@ -3,9 +3,11 @@
 Offline, no RL and no environment: the low-level inputs [observation, achieved goal c steps later] of the
 first 90 train demos of a file, normalised with their own statistics; a tanh-Gaussian actor (2x256)
 trained by the project's BCTerm or GAILTerm alone on batches of expert rows; squared action error of the
-deterministic action on the held-out last 10 demos. Usage:
+deterministic action on the held-out last 10 demos. ``--norm-from RUN`` normalises with a hierarchical
+run's low-level normaliser instead (its statistics include the online states, as in training). Usage:
 
     python bench/il_precision.py data/pick_demos.h5 --c 7 --updates 3000 --batch 32 --gp 0 10 --beta1 0.9 0.5
+    python bench/il_precision.py data/pick_demos.h5 --norm-from runs/pear-irl-pick-s0 --gp 0
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import torch
 from pear.data.hdf5 import read_demos
 from pear.regularizers import BCTerm, GAILTerm
 from pear.relabel import DemoArrays
+from pear.run_files import CHECKPOINT
 from pear.sac import Actor
 
 
@@ -67,12 +70,17 @@ def main() -> None:
     p.add_argument("--gp", type=float, nargs="*", default=[0.0, 10.0], help="GAIL gradient-penalty weights to try")
     p.add_argument("--beta1", type=float, nargs="*", default=[0.9, 0.5],
                    help="Adam beta1 values to try for GAIL's actor and discriminator (BC keeps 0.9)")
+    p.add_argument("--norm-from", default="", help="run folder whose low-level normaliser to use (default: the "
+                   "rows' own statistics)")
     p.add_argument("--seed", type=int, default=0, help="seed of the networks and batches")
     args = p.parse_args()
     torch.set_num_threads(1)
     demos = [DemoArrays.from_episode(e) for e in read_demos(args.demos, split="train") if e.success]
     (xtr, atr), (xte, ate) = rows(demos[:90], args.c), rows(demos[90:], args.c)
     mu, sd = xtr.mean(0), xtr.std(0) + 1e-2
+    if args.norm_from:
+        norm = torch.load(f"{args.norm_from}/{CHECKPOINT}", weights_only=False)["agent"]["levels"][-1]["norm"]
+        mu, sd = norm["mean"].numpy(), norm["std"].numpy()
     xtr, xte = (np.clip((v - mu) / sd, -5, 5) for v in (xtr, xte))
     xtr, atr, xte, ate = map(torch.from_numpy, (xtr, atr, xte, ate))
     print(f"{len(xtr)} train rows, {len(xte)} held-out rows, action variance {ate.var(0).sum():.3f}")

@@ -34,7 +34,7 @@ while read -r algo env demo seed name extra; do
   cp "$out/metrics.jsonl" "$out/config.json" "$out/env.json" "results/$name/"
 done <<'RUNS'
 pear-bc pick pick 0 pear-bc-pick-s0
-pear-irl pick pick 0 pear-irl-pick-s0
+pear-irl pick pick 0 diag-pick-irl-prev-s0 --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
 pear-bc maze maze 0 pear-bc-maze-s0
 pear-irl maze maze 0 pear-irl-maze-s0
 pear-bc maze maze 1 pear-bc-maze-s1
@@ -59,22 +59,38 @@ pear-bc maze maze_gates 1 pear-bc-maze-gates-reflect-s1 --set augment=reflect
 pear-irl maze maze_gates 1 pear-irl-maze-gates-reflect-s1 --set augment=reflect
 pear-bc maze maze_gates 2 pear-bc-maze-gates-reflect-s2 --set augment=reflect
 pear-irl maze maze_gates 2 pear-irl-maze-gates-reflect-s2 --set augment=reflect
-pear-irl pick pick 0 diag-pick-irl-low --steps 20000 --set il_high=bc
+pear-irl pick pick 0 diag-pick-irl-low --steps 20000 --set il_high=bc --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
 pear-bc pick pick 0 diag-pick-irl-high --steps 20000 --set il_high=irl
 pear-bc pick pick 1 pear-bc-pick-s1
-pear-irl pick pick 1 pear-irl-pick-s1
-pear-irl pick pick 0 diag-pick-irl-tail7 --steps 20000 --set demo_tail=7
-pear-irl pick pick 0 diag-pick-irl-low-tail7 --steps 20000 --set demo_tail=7 --set il_high=bc
-pear-irl pick pick 0 diag-pick-irl-low-rl01 --steps 20000 --set il_high=bc --set rl_scale=0.1
-pear-irl pick pick 0 diag-pick-irl-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10
-pear-irl pick pick 0 diag-pick-irl-low-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10 --set il_high=bc
+pear-irl pick pick 1 diag-pick-irl-prev-s1 --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-tail7 --steps 20000 --set demo_tail=7 --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-low-tail7 --steps 20000 --set demo_tail=7 --set il_high=bc --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-low-rl01 --steps 20000 --set il_high=bc --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.1
+pear-irl pick pick 0 diag-pick-irl-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10 --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-low-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10 --set il_high=bc --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
 pear-irl maze maze 0 diag-maze-irl-fresh --set train_configs=fresh
 pear-bc maze maze 0 diag-maze-bc-fresh --set train_configs=fresh
 pear-irl maze maze 0 diag-maze-irl-reflect-utd40 --set augment=reflect --set updates_per_episode=40
 pear-bc maze maze 0 diag-maze-pear-bc-reflect-h3x256 --set augment=reflect --set hidden=256,256,256
 pear-irl maze maze 0 diag-maze-pear-irl-reflect-h3x256 --set augment=reflect --set hidden=256,256,256
+pear-irl pick pick 0 pear-irl-pick-s0
+pear-irl pick pick 1 pear-irl-pick-s1
+pear-irl pick pick 2 pear-irl-pick-s2
+pear-irl pick pick 0 diag-pick-irl-beta05 --steps 20000 --set norm_inputs=all --set expert_fraction=0.125 --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-beta05-ef05 --steps 20000 --set norm_inputs=all --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-beta05-normdemos --steps 20000 --set expert_fraction=0.125 --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-beta05-ef05-normdemos --steps 20000 --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-rl0001 --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-rl0001-tail7 --set rl_scale=0.001 --set demo_tail=7
+pear-irl pick pick 0 diag-pick-irl-rl001 --set rl_scale=0.01
+pear-irl pick pick 0 diag-pick-irl-rl005 --set rl_scale=0.05
+pear-irl pick pick 0 diag-pick-irl-rl01 --set rl_scale=0.1
+pear-irl pick pick 1 diag-pick-irl-rl005-s1 --set rl_scale=0.05
+pear-irl pick pick 1 diag-pick-irl-rl01-s1 --set rl_scale=0.1
+pear-irl pick pick 1 diag-pick-irl-s1-100k --steps 100000
+pear-bc pick pick 0 diag-pick-bc-irl-settings --set norm_inputs=demos --set gan_beta1=0.5 --set expert_fraction=0.5 --set rl_scale=0.3
 pear-bc pick pick 0 fp32/pear-bc-pick-s0 --set bf16=false
-pear-irl pick pick 0 fp32/pear-irl-pick-s0 --set bf16=false
+pear-irl pick pick 0 fp32/pear-irl-pick-s0 --set bf16=false --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
 pear-bc maze maze 0 bf16/pear-bc-maze-s0 --set bf16=true
 pear-irl maze maze 0 bf16/pear-irl-maze-s0 --set bf16=true
 pear-bc maze maze 1 bf16/pear-bc-maze-s1 --set bf16=true

@@ -209,8 +209,20 @@ CPU_ENV: dict[str, dict[str, Any]] = {
 }
 
 
+#: per-environment overrides of the cpu preset for one imitation term (on top of CPU_ENV), keyed (env, il).
+#: Pick with GAIL (results/README.md, "PEAR-IRL on pick"): the running normaliser, widened by exploration,
+#: compressed the expert rows' features below the discriminator's resolution (norm_inputs=demos); Adam's
+#: momentum 0.9 kept the GAN circling its equilibrium (gan_beta1=0.5); 32 expert rows per batch were too few
+#: for the discriminator (expert_fraction=0.5); the stronger RL term moves the levels where imitation has no
+#: rows: block in hand, short of a subgoal the expert never missed (rl_scale). PEAR-BC keeps CPU_ENV's values:
+#: with these it fell to 0.44 at 35k steps (0.90 at 10k without).
+CPU_ENV_IL: dict[tuple[str, str], dict[str, Any]] = {
+    ("pick", "irl"): {"norm_inputs": "demos", "gan_beta1": 0.5, "expert_fraction": 0.5, "rl_scale": 0.3},
+}
+
+
 def resolve(algo: str, env: str, preset: str = "cpu", overrides: dict[str, Any] | None = None) -> TrainConfig:
-    """Defaults <- algorithm <- preset <- per-env values <- overrides."""
+    """Defaults <- algorithm <- preset <- per-env values (<- per-env values of the IL term) <- overrides."""
     if algo not in ALGOS:
         raise UsageError(f"unknown algo {algo!r}; choose one of: {', '.join(ALGOS)}")
     if preset not in PRESETS:
@@ -223,6 +235,8 @@ def resolve(algo: str, env: str, preset: str = "cpu", overrides: dict[str, Any] 
     if preset == "cpu":
         values["psi"] = values.get("psi", TrainConfig.psi) * CPU_PSI_FACTOR
         values.update(CPU_ENV.get(env, {}))
+        il = (overrides or {}).get("il", values.get("il", TrainConfig.il))
+        values.update(CPU_ENV_IL.get((env, il), {}))
     values.update(overrides or {})
     if values.get("bf16") == "auto":
         values["bf16"] = native_bf16()
