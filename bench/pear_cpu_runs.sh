@@ -5,7 +5,8 @@
 # gates observation (obs_mode=gates); and two pick diagnostics that give only one level the GAIL term
 # (il_high); maze with mirrored training rows (augment=reflect), also with the gates observation; seed 1 on
 # pick; diagnostics (diag-*: demos cut after success, a stronger RL term, fresh training layouts, more
-# updates). The cpu preset runs pick in bf16 (where
+# updates); pick PEAR-IRL with the previous pick settings (diag-pick-irl-prev-*, and the older diag-pick-irl
+# rows with the same four --set values), the GAIL fixes one by one and an RL-weight sweep. The cpu preset runs pick in bf16 (where
 # the CPU has it) and maze in fp32; fp32/ and bf16/ hold the other precision of the same runs (the bf16
 # comparison), which the report leaves out. Demos are collected first when missing; training reads the env options from
 # the demo file. Each run's metrics.jsonl, config.json and env.json are copied to results/<run>/, and
@@ -88,6 +89,7 @@ pear-irl pick pick 0 diag-pick-irl-rl01 --set rl_scale=0.1
 pear-irl pick pick 1 diag-pick-irl-rl005-s1 --set rl_scale=0.05
 pear-irl pick pick 1 diag-pick-irl-rl01-s1 --set rl_scale=0.1
 pear-irl pick pick 1 diag-pick-irl-s1-100k --steps 100000
+pear-irl pick pick 0 diag-pick-irl-rl03-prevgail --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125
 pear-bc pick pick 0 diag-pick-bc-irl-settings --set norm_inputs=demos --set gan_beta1=0.5 --set expert_fraction=0.5 --set rl_scale=0.3
 pear-bc pick pick 0 fp32/pear-bc-pick-s0 --set bf16=false
 pear-irl pick pick 0 fp32/pear-irl-pick-s0 --set bf16=false --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
