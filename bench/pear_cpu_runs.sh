@@ -88,7 +88,9 @@ pear-irl pick pick 0 diag-pick-irl-rl005 --set rl_scale=0.05
 pear-irl pick pick 0 diag-pick-irl-rl01 --set rl_scale=0.1
 pear-irl pick pick 1 diag-pick-irl-rl005-s1 --set rl_scale=0.05
 pear-irl pick pick 1 diag-pick-irl-rl01-s1 --set rl_scale=0.1
+pear-irl pick pick 0 diag-pick-irl-s0-100k --steps 100000
 pear-irl pick pick 1 diag-pick-irl-s1-100k --steps 100000
+pear-irl pick pick 2 diag-pick-irl-s2-100k --steps 100000
 pear-irl pick pick 0 diag-pick-irl-rl03-prevgail --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125
 pear-bc pick pick 0 diag-pick-bc-irl-settings --set norm_inputs=demos --set gan_beta1=0.5 --set expert_fraction=0.5 --set rl_scale=0.3
 pear-bc pick pick 0 fp32/pear-bc-pick-s0 --set bf16=false
