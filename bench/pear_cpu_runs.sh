@@ -93,6 +93,8 @@ pear-irl pick pick 1 diag-pick-irl-s1-100k --steps 100000
 pear-irl pick pick 2 diag-pick-irl-s2-100k --steps 100000
 pear-irl pick pick 0 diag-pick-irl-rl03-prevgail --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125
 pear-bc pick pick 0 diag-pick-bc-irl-settings --set norm_inputs=demos --set gan_beta1=0.5 --set expert_fraction=0.5 --set rl_scale=0.3
+pear-irl maze maze 0 diag-maze-irl-gailfix --set gan_beta1=0.5 --set expert_fraction=0.5
+pear-irl maze maze 0 diag-maze-irl-gailfix-normdemos --set gan_beta1=0.5 --set expert_fraction=0.5 --set norm_inputs=demos
 pear-bc pick pick 0 fp32/pear-bc-pick-s0 --set bf16=false
 pear-irl pick pick 0 fp32/pear-irl-pick-s0 --set bf16=false --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
 pear-bc maze maze 0 bf16/pear-bc-maze-s0 --set bf16=true
