@@ -7,7 +7,7 @@ deterministic action on the held-out last 10 demos. ``--norm-from RUN`` normalis
 run's low-level normaliser instead (its statistics include the online states, as in training). Usage:
 
     python bench/il_precision.py data/pick_demos.h5 --c 7 --updates 3000 --batch 32 --gp 0 10 --beta1 0.9 0.5
-    python bench/il_precision.py data/pick_demos.h5 --norm-from runs/pear-irl-pick-s0 --gp 0
+    python bench/il_precision.py data/pick_demos.h5 --norm-from runs/diag-pick-irl-prev-s0 --gp 0
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ def rows(demos: list[DemoArrays], c: int) -> tuple[np.ndarray, np.ndarray]:
 
 def fit(term_name: str, x: torch.Tensor, a: torch.Tensor, updates: int, batch: int, gp: float, seed: int,
         beta1: float = 0.9):
-    """Train an actor with one IL term (Adam beta1 of actor and discriminator: ``beta1``); returns (actor, seconds)."""
+    """Train an actor with one IL term (``beta1``: Adam's, actor and discriminator); returns (actor, seconds)."""
     torch.manual_seed(seed)
     actor = Actor(x.shape[1], a.shape[1], (256, 256))
     opt = torch.optim.Adam(actor.parameters(), lr=1e-3, betas=(beta1, 0.999))

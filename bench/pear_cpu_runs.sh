@@ -6,8 +6,8 @@
 # (il_high); maze with mirrored training rows (augment=reflect), also with the gates observation; seed 1 on
 # pick; diagnostics (diag-*: demos cut after success, a stronger RL term, fresh training layouts, more
 # updates); pick PEAR-IRL with the previous pick settings (diag-pick-irl-prev-*, and the older diag-pick-irl
-# rows with the same four --set values), the GAIL fixes one by one and an RL-weight sweep. The cpu preset runs pick in bf16 (where
-# the CPU has it) and maze in fp32; fp32/ and bf16/ hold the other precision of the same runs (the bf16
+# rows with the same four --set values), the GAIL fixes one by one and an RL-weight sweep. The cpu preset
+# runs pick in bf16 (where the CPU has it) and maze in fp32; fp32/ and bf16/ hold the other precision of the same runs (the bf16
 # comparison), which the report leaves out. Demos are collected first when missing; training reads the env options from
 # the demo file. Each run's metrics.jsonl, config.json and env.json are copied to results/<run>/, and
 # `pear report` draws them.
