@@ -77,6 +77,8 @@ pear-irl maze maze 0 diag-maze-pear-irl-reflect-h3x256 --set augment=reflect --s
 pear-irl pick pick 0 pear-irl-pick-s0
 pear-irl pick pick 1 pear-irl-pick-s1
 pear-irl pick pick 2 pear-irl-pick-s2
+pear-irl pick pick 3 pear-irl-pick-s3
+pear-bc pick pick 2 pear-bc-pick-s2
 pear-irl pick pick 0 diag-pick-irl-beta05 --steps 20000 --set norm_inputs=all --set expert_fraction=0.125 --set rl_scale=0.001
 pear-irl pick pick 0 diag-pick-irl-beta05-ef05 --steps 20000 --set norm_inputs=all --set rl_scale=0.001
 pear-irl pick pick 0 diag-pick-irl-beta05-normdemos --steps 20000 --set expert_fraction=0.125 --set rl_scale=0.001
