@@ -23,6 +23,8 @@ collect pick pick
 collect maze maze
 collect maze_fixed maze --set goal_mode=fixed
 collect maze_gates maze --set obs_mode=gates
+# the GAIL settings of pick PEAR-IRL before the cpu preset's CPU_ENV_IL (results/README.md, "PEAR-IRL on pick")
+PREV_GAIL="--set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125"
 # algo env demo-file seed run-name [extra pear-train arguments]
 while read -r algo env demo seed name extra; do
   [ -n "$algo" ] || continue
@@ -33,9 +35,9 @@ while read -r algo env demo seed name extra; do
       --demos "data/${demo}_demos.h5" --out "$out" $resume $extra < /dev/null
   mkdir -p "results/$name"
   cp "$out/metrics.jsonl" "$out/config.json" "$out/env.json" "results/$name/"
-done <<'RUNS'
+done <<RUNS
 pear-bc pick pick 0 pear-bc-pick-s0
-pear-irl pick pick 0 diag-pick-irl-prev-s0 --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-prev-s0 $PREV_GAIL --set rl_scale=0.001
 pear-bc maze maze 0 pear-bc-maze-s0
 pear-irl maze maze 0 pear-irl-maze-s0
 pear-bc maze maze 1 pear-bc-maze-s1
@@ -60,15 +62,15 @@ pear-bc maze maze_gates 1 pear-bc-maze-gates-reflect-s1 --set augment=reflect
 pear-irl maze maze_gates 1 pear-irl-maze-gates-reflect-s1 --set augment=reflect
 pear-bc maze maze_gates 2 pear-bc-maze-gates-reflect-s2 --set augment=reflect
 pear-irl maze maze_gates 2 pear-irl-maze-gates-reflect-s2 --set augment=reflect
-pear-irl pick pick 0 diag-pick-irl-low --steps 20000 --set il_high=bc --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-low --steps 20000 --set il_high=bc $PREV_GAIL --set rl_scale=0.001
 pear-bc pick pick 0 diag-pick-irl-high --steps 20000 --set il_high=irl
 pear-bc pick pick 1 pear-bc-pick-s1
-pear-irl pick pick 1 diag-pick-irl-prev-s1 --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
-pear-irl pick pick 0 diag-pick-irl-tail7 --steps 20000 --set demo_tail=7 --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
-pear-irl pick pick 0 diag-pick-irl-low-tail7 --steps 20000 --set demo_tail=7 --set il_high=bc --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
-pear-irl pick pick 0 diag-pick-irl-low-rl01 --steps 20000 --set il_high=bc --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.1
-pear-irl pick pick 0 diag-pick-irl-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10 --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
-pear-irl pick pick 0 diag-pick-irl-low-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10 --set il_high=bc --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
+pear-irl pick pick 1 diag-pick-irl-prev-s1 $PREV_GAIL --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-tail7 --steps 20000 --set demo_tail=7 $PREV_GAIL --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-low-tail7 --steps 20000 --set demo_tail=7 --set il_high=bc $PREV_GAIL --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-low-rl01 --steps 20000 --set il_high=bc $PREV_GAIL --set rl_scale=0.1
+pear-irl pick pick 0 diag-pick-irl-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10 $PREV_GAIL --set rl_scale=0.001
+pear-irl pick pick 0 diag-pick-irl-low-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10 --set il_high=bc $PREV_GAIL --set rl_scale=0.001
 pear-irl maze maze 0 diag-maze-irl-fresh --set train_configs=fresh
 pear-bc maze maze 0 diag-maze-bc-fresh --set train_configs=fresh
 pear-irl maze maze 0 diag-maze-irl-reflect-utd40 --set augment=reflect --set updates_per_episode=40
@@ -93,12 +95,12 @@ pear-irl pick pick 1 diag-pick-irl-rl01-s1 --set rl_scale=0.1
 pear-irl pick pick 0 diag-pick-irl-s0-100k --steps 100000
 pear-irl pick pick 1 diag-pick-irl-s1-100k --steps 100000
 pear-irl pick pick 2 diag-pick-irl-s2-100k --steps 100000
-pear-irl pick pick 0 diag-pick-irl-rl03-prevgail --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125
+pear-irl pick pick 0 diag-pick-irl-rl03-prevgail $PREV_GAIL
 pear-bc pick pick 0 diag-pick-bc-irl-settings --set norm_inputs=demos --set gan_beta1=0.5 --set expert_fraction=0.5 --set rl_scale=0.3
 pear-irl maze maze 0 diag-maze-irl-gailfix --set gan_beta1=0.5 --set expert_fraction=0.5
 pear-irl maze maze 0 diag-maze-irl-gailfix-normdemos --set gan_beta1=0.5 --set expert_fraction=0.5 --set norm_inputs=demos
 pear-bc pick pick 0 fp32/pear-bc-pick-s0 --set bf16=false
-pear-irl pick pick 0 fp32/pear-irl-pick-s0 --set bf16=false --set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125 --set rl_scale=0.001
+pear-irl pick pick 0 fp32/pear-irl-pick-s0 --set bf16=false $PREV_GAIL --set rl_scale=0.001
 pear-bc maze maze 0 bf16/pear-bc-maze-s0 --set bf16=true
 pear-irl maze maze 0 bf16/pear-irl-maze-s0 --set bf16=true
 pear-bc maze maze 1 bf16/pear-bc-maze-s1 --set bf16=true
