@@ -4,9 +4,13 @@ For a run folder (checkpoint) and N configurations of the train and test splits,
 actor: success rate, how often the low level reaches its subgoal (within the env's delta after its c
 steps), the share of proposed subgoals inside the walls' footprint (the gripper cannot stand there),
 where failed episodes end (the goal's room or another), and success when the goal's room is next to the
-start's (one gate to pass) or diagonal to it (two gates). Usage:
+start's (one gate to pass) or diagonal to it (two gates). ``--high planner`` replaces the trained high
+level by the expert's RRT planner (the subgoal is the point ``--reach`` metres along a path planned from
+where the gripper stands): success then measures the trained low level alone. ``--low planner`` replaces
+the low level instead (the expert's go-to controller along a path planned to each proposed subgoal):
+success then measures the trained high level alone. Usage:
 
-    python bench/maze_diag.py runs/pear-bc-maze-s0 --episodes 20
+    python bench/maze_diag.py runs/pear-bc-maze-s0 --episodes 20 [--high planner --reach 0.3] [--low planner]
 """
 
 from __future__ import annotations
@@ -16,19 +20,63 @@ import argparse
 import numpy as np
 import torch
 
+from pear.experts.maze import RRTExpert
 from pear.trainer import load_run, rollout
+
+
+def along(path: np.ndarray, dist: float) -> np.ndarray:
+    """The point ``dist`` metres along a polyline (its end if it is shorter)."""
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    for a, b, length in zip(path[:-1], path[1:], seg):
+        if dist <= length:
+            return a + (b - a) * (dist / max(length, 1e-12))
+        dist -= length
+    return path[-1]
+
+
+def use_planner(env, agent, high: bool, low: bool, reach: float) -> None:
+    """Swap the agent's high and/or low level for the expert's planner (see the module docstring)."""
+    planner = RRTExpert(seed=0)
+    state: dict = {}
+    high_act, low_act = agent.high.act, agent.low.act
+
+    def plan_high(obs, goal, deterministic):
+        pos = agent_obs["achieved_goal"]
+        planner.reset(env, {"achieved_goal": pos, "desired_goal": goal})
+        return agent.to_unit(np.array([*along(planner.path, reach), pos[2]]))
+
+    def plan_low(obs, subgoal, deterministic):
+        if state.get("subgoal") is None or not np.array_equal(state["subgoal"], subgoal):
+            planner.reset(env, {"achieved_goal": agent_obs["achieved_goal"], "desired_goal": subgoal})
+            state["subgoal"] = subgoal.copy()
+        return planner.act(agent_obs)
+
+    agent_obs: dict = {}
+    act = agent.act
+
+    def act_with_obs(obs, deterministic):
+        agent_obs.update(obs)
+        return act(obs, deterministic)
+
+    agent.act = act_with_obs
+    agent.high.act = plan_high if high else high_act
+    agent.low.act = plan_low if low else low_act
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("run", help="run folder of a hierarchical maze run")
     p.add_argument("--episodes", type=int, default=20, help="configurations per split")
+    p.add_argument("--high", choices=("policy", "planner"), default="policy", help="who proposes the subgoals")
+    p.add_argument("--low", choices=("policy", "planner"), default="policy", help="who reaches them")
+    p.add_argument("--reach", type=float, default=0.3, help="--high planner: subgoal distance along the path (m)")
     args = p.parse_args()
     torch.set_num_threads(1)
     trainer, cfg = load_run(args.run)
     env, agent = trainer.eval_env, trainer.agent
     if cfg.env != "maze" or not hasattr(agent, "history"):
         raise SystemExit(f"{args.run}: needs a hierarchical maze run")
+    use_planner(env, agent, args.high == "planner", args.low == "planner", args.reach)
 
     def room(cell: tuple[int, int]) -> tuple[int, int]:
         layout = env.layout()

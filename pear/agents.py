@@ -102,7 +102,8 @@ class Level:
         return self.norm(as_t(obs), slice(0, k)), self.norm(as_t(goal), slice(k, None))
 
     def act(self, obs: np.ndarray, goal: np.ndarray, deterministic: bool) -> np.ndarray:
-        return self.sac.actor.act(self.inputs(obs, goal), deterministic).numpy()
+        actor = self.sac.eval_actor if deterministic else self.sac.actor
+        return actor.act(self.inputs(obs, goal), deterministic).numpy()
 
     def mean_action(self, x: torch.Tensor) -> torch.Tensor:
         return self.sac.actor.act(x, deterministic=True)
@@ -150,12 +151,14 @@ class Level:
             self.buffer.load_state_dict(state["buffer"])
 
     def policy_state(self) -> dict[str, Any]:
-        """What acting needs (actor and normaliser, copied): a small snapshot, unlike :meth:`state_dict`."""
+        """What deterministic acting needs (its actor and the normaliser, copied): a small snapshot, unlike
+        :meth:`state_dict`."""
         copy = lambda sd: {k: v.detach().clone() for k, v in sd.items()}
-        return {"actor": copy(self.sac.actor.state_dict()), "norm": copy(self.norm.state_dict())}
+        return {"actor": copy(self.sac.eval_actor.state_dict()), "norm": copy(self.norm.state_dict())}
 
     def load_policy_state(self, state: dict[str, Any]) -> None:
-        self.sac.actor.load_state_dict(state["actor"])
+        for actor in {id(a): a for a in (self.sac.actor, self.sac.eval_actor)}.values():
+            actor.load_state_dict(state["actor"])
         self.norm.load_state_dict(state["norm"])
 
 

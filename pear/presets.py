@@ -57,6 +57,9 @@ class TrainConfig:
     rl_scale: float = _f(1.0, "weight of the RL actor loss (authors' code: 0.001)")
     q_normalize: bool = _f(False, "divide the RL actor loss by mean |Q| so its weight against psi * IL stays fixed")
     action_l2: float = _f(0.0, "action penalty weight on the actor (authors' code: 0.001)")
+    actor_avg: float = _f(0.0, "rate of a Polyak average of each actor's weights (per update) that acts in "
+                          "evaluation and snapshots; 0 = the online actor (pick: the deterministic policy's test "
+                          "success swings 0.84 -> 0.30 within 5k env steps)")
     clip_target: bool = _f(True, "clip TD targets to [-1/(1-gamma), 0] (the high level's bound: high_q_low)")
     bf16: bool = _f(False, "bf16 autocast for the networks (the cpu preset: on where the CPU has AMX/AVX512-BF16)")
     batch_size: int = _f(256, "rows per gradient step (online + expert)")
@@ -112,7 +115,8 @@ class TrainConfig:
     def sac_config(self) -> SACConfig:
         return SACConfig(hidden=tuple(self.hidden), lr=self.lr, gamma=self.gamma, tau=self.tau, alpha=self.alpha,
                          autotune=self.autotune, clip_target=self.clip_target,
-                         rl_scale=0.0 if self.bc_only else self.rl_scale, q_normalize=self.q_normalize, action_l2=self.action_l2, bf16=self.bf16)
+                         rl_scale=0.0 if self.bc_only else self.rl_scale, q_normalize=self.q_normalize,
+                         action_l2=self.action_l2, bf16=self.bf16, actor_avg=self.actor_avg)
 
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self), indent=2)

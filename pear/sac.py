@@ -14,6 +14,7 @@ uses the CPU's AMX/AVX512-BF16 units.
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 from contextlib import nullcontext
@@ -43,6 +44,9 @@ class SACConfig:
     action_l2: float = field(default=0.0, metadata={"help": "weight of the mean squared action penalty on the actor"})
     actor_beta1: float = field(default=0.9, metadata={"help": "Adam beta1 of the actor (0.5 where it is a GAN's generator)"})
     bf16: bool = field(default=False, metadata={"help": "bf16 autocast for forward passes (CPU AMX/AVX512-BF16)"})
+    actor_avg: float = field(default=0.0, metadata={"help": "rate of a Polyak average of the actor's weights, moved "
+                                                           "after every update, that acts wherever the agent acts "
+                                                           "deterministically (evaluation); 0 = the online actor"})
 
 
 @functools.lru_cache(maxsize=1)
@@ -175,6 +179,9 @@ class SAC(nn.Module):
         self.critic_target = TwinQ(obs_dim + act_dim, cfg.hidden)
         self.critic_target.load_state_dict(self.critic.state_dict())
         self.critic_target.requires_grad_(False)
+        # the deterministic policy oscillates between updates (pick: test success 0.84 -> 0.30 within 5k env
+        # steps); a slow average of its weights acts instead, as the EMA generator of GAN practice
+        self.actor_avg = copy.deepcopy(self.actor).requires_grad_(False) if cfg.actor_avg > 0 else None
         self.log_alpha = nn.Parameter(torch.tensor(math.log(cfg.alpha) if cfg.alpha > 0 else -math.inf),
                                       requires_grad=cfg.autotune)
         self.target_entropy = cfg.target_entropy if cfg.target_entropy is not None else -float(act_dim)
@@ -184,6 +191,11 @@ class SAC(nn.Module):
             groups.append({"params": [self.log_alpha]})
         self.optimizer = torch.optim.Adam(groups, lr=cfg.lr, fused=True)
         self.q_low = cfg.q_low if cfg.q_low is not None else -1.0 / (1.0 - cfg.gamma)
+
+    @property
+    def eval_actor(self) -> Actor:
+        """The actor that acts deterministically: the Polyak average where there is one."""
+        return self.actor_avg if self.actor_avg is not None else self.actor
 
     @property
     def alpha(self) -> torch.Tensor:
@@ -252,6 +264,8 @@ class SAC(nn.Module):
     @torch.no_grad()
     def soft_update(self) -> None:
         torch._foreach_lerp_(list(self.critic_target.parameters()), list(self.critic.parameters()), self.cfg.tau)
+        if self.actor_avg is not None:
+            torch._foreach_lerp_(list(self.actor_avg.parameters()), list(self.actor.parameters()), self.cfg.actor_avg)
 
     @torch.no_grad()
     def q_values(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:

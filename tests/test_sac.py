@@ -174,6 +174,25 @@ def test_actor_beta1_is_the_actor_groups_only():
     assert GAILTerm(3, 2, (8,), psi=1.0, lr=1e-3, beta1=0.5).optimizer.param_groups[0]["betas"] == (0.5, 0.999)
 
 
+def test_actor_average_follows_the_actor_and_is_the_deterministic_one():
+    """actor_avg: after every update the averaged weights move by the rate toward the online ones."""
+    torch.manual_seed(0)
+    plain = SAC(3, 2, SACConfig(hidden=(8,)))
+    assert plain.eval_actor is plain.actor and plain.actor_avg is None
+    sac = SAC(3, 2, SACConfig(hidden=(8,), actor_avg=0.25))
+    expect = [p.detach().clone() for p in sac.actor.parameters()]
+    assert all(torch.equal(a, e) for a, e in zip(sac.eval_actor.parameters(), expect))
+    batch = {"x": torch.randn(16, 3), "x2": torch.randn(16, 3), "a": torch.rand(16, 2) * 2 - 1,
+             "r": -torch.ones(16), "mask": torch.ones(16)}
+    for _ in range(3):
+        sac.update(batch)
+        expect = [e + 0.25 * (p.detach() - e) for e, p in zip(expect, sac.actor.parameters())]
+    for a, e, p in zip(sac.eval_actor.parameters(), expect, sac.actor.parameters()):
+        torch.testing.assert_close(a, e)
+        assert not torch.equal(a, p) and not a.requires_grad
+    assert all(p is not q for p in sac.eval_actor.parameters() for q in sac.optimizer.param_groups[0]["params"])
+
+
 def test_q_filter_keeps_only_rows_where_expert_beats_policy():
     torch.manual_seed(0)
     sac = SAC(3, 2, SACConfig(hidden=(16,)))

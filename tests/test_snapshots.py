@@ -102,3 +102,17 @@ def test_choose_snapshots():
     assert choose_snapshots(steps, [0, 205]) == [0, 205]
     with pytest.raises(UsageError, match="no snapshot at or after step 600"):
         choose_snapshots(steps, [600])
+
+
+def test_averaged_actor_acts_and_is_what_the_snapshot_keeps(demos, tmp_path):
+    """With actor_avg the deterministic actions (evaluation) come from the averaged actor, not the online
+    one, and the snapshot reproduces them."""
+    trainer = Trainer(_cfg(demos, steps=200, actor_avg=0.05), tmp_path / "avg")
+    trainer.run()
+    acts = _actions(trainer.agent)
+    online = [torch.tanh(lv.sac.actor.net(lv.inputs(X, G)).chunk(2, -1)[0]).detach().numpy()
+              for lv in trainer.agent.levels]
+    assert not any(np.allclose(a, b) for a, b in zip(acts, online))
+    fresh = Trainer(_cfg(demos, actor_avg=0.05), tmp_path / "fresh")
+    fresh.agent.load_policy_state(load_snapshot(list_snapshots(tmp_path / "avg")[-1][1])["policy"])
+    assert all(np.array_equal(a, b) for a, b in zip(_actions(fresh.agent), acts))

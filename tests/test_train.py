@@ -103,9 +103,9 @@ class _Kill(Exception):
     pass
 
 
-@pytest.mark.parametrize("algo", ["pear-bc", "pear-irl"])
-def test_resume_after_interruption_equals_uninterrupted(algo, demos, tmp_path):
-    cfg = _cfg(algo, demos, steps=450)
+@pytest.mark.parametrize("algo,over", [("pear-bc", {}), ("pear-irl", {}), ("pear-irl", {"actor_avg": 0.05})])
+def test_resume_after_interruption_equals_uninterrupted(algo, over, demos, tmp_path):
+    cfg = _cfg(algo, demos, steps=450, **over)
     full = Trainer(cfg, tmp_path / "full").run()
 
     def killer(step, row):  # die in the middle of the episodes after the second checkpoint
