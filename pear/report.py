@@ -78,8 +78,11 @@ NOT_VARIANT = frozenset({"seed", "demos", "threads", "bf16", "eval_every", "eval
 def algo_label(cfg: dict[str, Any]) -> str:
     """The algo name, with the config fields that differ from its preset (``pear-irl+il_high=bc``), so that
     a tuned or ablated run is never pooled with the preset's seeds."""
-    from pear.presets import resolve  # lazy: presets import torch, which a plain report does not need
+    from pear.presets import TrainConfig, resolve  # lazy: presets import torch, which a plain report does not need
 
+    # a field missing from a run's config did not exist when it ran: it ran at the field's default (the
+    # behaviour before the field), whatever the preset sets now, as loading the config also reads it
+    cfg = {**json.loads(TrainConfig().to_json()), **cfg}
     algo = str(cfg.get("algo"))
     try:
         base = json.loads(resolve(algo, str(cfg.get("env")), str(cfg.get("preset", "cpu"))).to_json())

@@ -10,14 +10,21 @@ import sys
 import numpy as np
 import pytest
 
+from pear.errors import UsageError
+from pear.presets import resolve
 from pear.report import bootstrap_ci, find_runs, iqm, summary
 from pear_cli.app import run
 
 
 def make_run(root, env, algo, seed, finals):
+    """A run folder as `pear train` writes one: the preset's resolved config (where the env has one)."""
     d = root / f"{env}-{algo}-s{seed}"
     d.mkdir(parents=True)
-    (d / "config.json").write_text(json.dumps({"env": env, "algo": algo, "seed": seed}))
+    try:
+        cfg = json.loads(resolve(algo, env, "cpu").to_json())
+    except UsageError:  # an env variant name (maze_fixed): the report labels it from env.json
+        cfg = {"env": env, "algo": algo}
+    (d / "config.json").write_text(json.dumps({**cfg, "seed": seed}))
     rows = [{"env_steps": 100 * (i + 1), "test_success": v, "nonstationarity": 1 - v} for i, v in enumerate(finals)]
     rows.append(dict(rows[-1], final=True))
     (d / "metrics.jsonl").write_text("\n".join(json.dumps(r) for r in rows) + "\n")
@@ -70,6 +77,17 @@ def test_runs_that_change_the_preset_are_separate_curves(tmp_path):
     rows = {r["algo"]: r for r in summary(find_runs([tmp_path / "runs"]))}
     assert set(rows) == {"pear-irl", "pear-irl+il_high=bc+steps=20000"}
     assert rows["pear-irl"]["n"] == 2
+
+
+def test_a_field_missing_from_an_older_config_is_its_default_not_the_presets(tmp_path):
+    """A run written before a field existed ran at the field's default; the preset may set it otherwise
+    now (cpu pick PEAR-IRL: norm_inputs=demos), which must not pool the old run with the new seeds."""
+    make_run(tmp_path / "runs", "pick", "pear-irl", 0, [0.1, 0.2])
+    make_run(tmp_path / "runs", "pick", "pear-irl", 1, [0.3, 0.4])
+    cfg_file = tmp_path / "runs" / "pick-pear-irl-s1" / "config.json"
+    old = {k: v for k, v in json.loads(cfg_file.read_text()).items() if k != "norm_inputs"}
+    cfg_file.write_text(json.dumps(old))
+    assert {r["algo"] for r in summary(find_runs([tmp_path / "runs"]))} == {"pear-irl", "pear-irl+norm_inputs=all"}
 
 
 def test_report_errors(tmp_path, capsys):
