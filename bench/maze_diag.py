@@ -2,8 +2,10 @@
 
 For a run folder (checkpoint) and N configurations of the train and test splits, with the deterministic
 actor: success rate, how often the low level reaches its subgoal (within the env's delta after its c
-steps), the share of proposed subgoals inside the walls' footprint (the gripper cannot stand there),
-where failed episodes end (the goal's room or another), and success when the goal's room is next to the
+steps), the share of proposed subgoals inside the walls' footprint (the gripper cannot stand there), how
+far each lies from where the gripper stood when it was proposed,
+where failed episodes end (the goal's room or another) and how far their last subgoal lies from the
+goal, and success when the goal's room is next to the
 start's (one gate to pass) or diagonal to it (two gates). ``--high planner`` replaces the trained high
 level by the expert's RRT planner (the subgoal is the point ``--reach`` metres along a path planned from
 where the gripper stands): success then measures the trained low level alone. ``--low planner`` replaces
@@ -83,10 +85,12 @@ def main() -> None:
         return int(cell[0] > layout["wall_col"]), int(cell[1] > layout["wall_row"])
 
     for split in ("train", "test"):
-        succ, reach, in_wall, goal_room, diagonal = [], [], [], [], []
+        succ, reach, in_wall, goal_room, diagonal, hop, last_sub = [], [], [], [], [], [], []
         for index in range(args.episodes):
             ok, _, _ = rollout(env, agent, split, index, deterministic=True, learn=False)
             sub, got = map(np.asarray, zip(*agent.history))
+            start = np.concatenate([env.cell_center(*env.layout()["start"])[None], got[:-1]])
+            hop.extend(np.linalg.norm(sub[:, :2] - start[:, :2], axis=1))
             reach.append(np.mean(env.goal_distance(got, sub) <= env.delta))
             in_wall.append(np.mean(~env.is_free(sub[:, :2])))
             succ.append(ok)
@@ -94,9 +98,12 @@ def main() -> None:
             diagonal.append(start_room[0] != end_room[0] and start_room[1] != end_room[1])
             if not ok:
                 goal_room.append(room(env.cell_of(got[-1][:2])) == room(env.layout()["goal"]))
+                last_sub.append(float(np.linalg.norm(sub[-1, :2] - env.cell_center(*env.layout()["goal"])[:2])))
         print(f"{split}: success {np.mean(succ):.2f}, subgoal reached {np.mean(reach):.2f}, "
-              f"subgoals in walls {np.mean(in_wall):.2f}, failures ending in the goal's room "
-              f"{sum(goal_room)} of {len(goal_room)}; success next room "
+              f"subgoals in walls {np.mean(in_wall):.2f}, subgoal distance median {np.median(hop):.3f} m "
+              f"(p90 {np.quantile(hop, 0.9):.3f}), failures ending in the goal's room "
+              f"{sum(goal_room)} of {len(goal_room)} (their last subgoal's distance to the goal, median "
+              f"{np.median(last_sub) if last_sub else np.nan:.3f} m); success next room "
               f"{np.mean([o for o, d in zip(succ, diagonal) if not d] or [np.nan]):.2f} ({diagonal.count(False)}), "
               f"diagonal room {np.mean([o for o, d in zip(succ, diagonal) if d] or [np.nan]):.2f} ({sum(diagonal)})")
 

@@ -25,6 +25,8 @@ collect maze_fixed maze --set goal_mode=fixed
 collect maze_gates maze --set obs_mode=gates
 # the GAIL settings of pick PEAR-IRL before the cpu preset's CPU_ENV_IL (results/README.md, "PEAR-IRL on pick")
 PREV_GAIL="--set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125"
+# the runs made before the cpu preset's averaged evaluation actor (actor_avg 0.001, results/README.md)
+PREV_AVG="--set actor_avg=0"
 # algo env demo-file seed run-name [extra pear-train arguments]
 while read -r algo env demo seed name extra; do
   [ -n "$algo" ] || continue
@@ -36,75 +38,93 @@ while read -r algo env demo seed name extra; do
   mkdir -p "results/$name"
   cp "$out/metrics.jsonl" "$out/config.json" "$out/env.json" "results/$name/"
 done <<RUNS
+pear-bc pick pick 0 diag-pick-bc-noavg-s0 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-prev-s0 $PREV_GAIL --set rl_scale=0.001 $PREV_AVG
+pear-bc maze maze 0 diag-maze-bc-noavg-s0 $PREV_AVG
+pear-irl maze maze 0 diag-maze-irl-noavg-s0 $PREV_AVG
+pear-bc maze maze 1 diag-maze-bc-noavg-s1 $PREV_AVG
+pear-irl maze maze 1 diag-maze-irl-noavg-s1 $PREV_AVG
+pear-bc maze maze 2 diag-maze-bc-noavg-s2 $PREV_AVG
+pear-irl maze maze 2 diag-maze-irl-noavg-s2 $PREV_AVG
+pear-bc maze maze_fixed 0 pear-bc-maze-fixed-s0 $PREV_AVG
+pear-irl maze maze_fixed 0 pear-irl-maze-fixed-s0 $PREV_AVG
+pear-bc maze maze_gates 0 pear-bc-maze-gates-s0 $PREV_AVG
+pear-irl maze maze_gates 0 pear-irl-maze-gates-s0 $PREV_AVG
+pear-bc maze maze_gates 1 pear-bc-maze-gates-s1 $PREV_AVG
+pear-irl maze maze_gates 1 pear-irl-maze-gates-s1 $PREV_AVG
+pear-bc maze maze 0 pear-bc-maze-reflect-s0 --set augment=reflect $PREV_AVG
+pear-irl maze maze 0 pear-irl-maze-reflect-s0 --set augment=reflect $PREV_AVG
+pear-bc maze maze 1 pear-bc-maze-reflect-s1 --set augment=reflect $PREV_AVG
+pear-irl maze maze 1 pear-irl-maze-reflect-s1 --set augment=reflect $PREV_AVG
+pear-bc maze maze 2 pear-bc-maze-reflect-s2 --set augment=reflect $PREV_AVG
+pear-irl maze maze 2 pear-irl-maze-reflect-s2 --set augment=reflect $PREV_AVG
+pear-bc maze maze_gates 0 pear-bc-maze-gates-reflect-s0 --set augment=reflect $PREV_AVG
+pear-irl maze maze_gates 0 pear-irl-maze-gates-reflect-s0 --set augment=reflect $PREV_AVG
+pear-bc maze maze_gates 1 pear-bc-maze-gates-reflect-s1 --set augment=reflect $PREV_AVG
+pear-irl maze maze_gates 1 pear-irl-maze-gates-reflect-s1 --set augment=reflect $PREV_AVG
+pear-bc maze maze_gates 2 pear-bc-maze-gates-reflect-s2 --set augment=reflect $PREV_AVG
+pear-irl maze maze_gates 2 pear-irl-maze-gates-reflect-s2 --set augment=reflect $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-low --steps 20000 --set il_high=bc $PREV_GAIL --set rl_scale=0.001 $PREV_AVG
+pear-bc pick pick 0 diag-pick-irl-high --steps 20000 --set il_high=irl $PREV_AVG
+pear-bc pick pick 1 diag-pick-bc-noavg-s1 $PREV_AVG
+pear-irl pick pick 1 diag-pick-irl-prev-s1 $PREV_GAIL --set rl_scale=0.001 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-tail7 --steps 20000 --set demo_tail=7 $PREV_GAIL --set rl_scale=0.001 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-low-tail7 --steps 20000 --set demo_tail=7 --set il_high=bc $PREV_GAIL --set rl_scale=0.001 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-low-rl01 --steps 20000 --set il_high=bc $PREV_GAIL --set rl_scale=0.1 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10 $PREV_GAIL --set rl_scale=0.001 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-low-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10 --set il_high=bc $PREV_GAIL --set rl_scale=0.001 $PREV_AVG
+pear-irl maze maze 0 diag-maze-irl-fresh --set train_configs=fresh $PREV_AVG
+pear-bc maze maze 0 diag-maze-bc-fresh --set train_configs=fresh $PREV_AVG
+pear-irl maze maze 0 diag-maze-irl-reflect-utd40 --set augment=reflect --set updates_per_episode=40 $PREV_AVG
+pear-bc maze maze 0 diag-maze-pear-bc-reflect-h3x256 --set augment=reflect --set hidden=256,256,256 $PREV_AVG
+pear-irl maze maze 0 diag-maze-pear-irl-reflect-h3x256 --set augment=reflect --set hidden=256,256,256 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-noavg-s0 $PREV_AVG
+pear-irl pick pick 1 diag-pick-irl-noavg-s1 $PREV_AVG
+pear-irl pick pick 2 diag-pick-irl-noavg-s2 $PREV_AVG
+pear-irl pick pick 3 diag-pick-irl-noavg-s3 $PREV_AVG
+pear-bc pick pick 2 diag-pick-bc-noavg-s2 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-beta05 --steps 20000 --set norm_inputs=all --set expert_fraction=0.125 --set rl_scale=0.001 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-beta05-ef05 --steps 20000 --set norm_inputs=all --set rl_scale=0.001 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-beta05-normdemos --steps 20000 --set expert_fraction=0.125 --set rl_scale=0.001 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-beta05-ef05-normdemos --steps 20000 --set rl_scale=0.001 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-rl0001 --set rl_scale=0.001 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-rl0001-tail7 --set rl_scale=0.001 --set demo_tail=7 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-rl001 --set rl_scale=0.01 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-rl005 --set rl_scale=0.05 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-rl01 --set rl_scale=0.1 $PREV_AVG
+pear-irl pick pick 1 diag-pick-irl-rl005-s1 --set rl_scale=0.05 $PREV_AVG
+pear-irl pick pick 1 diag-pick-irl-rl01-s1 --set rl_scale=0.1 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-s0-100k --steps 100000 $PREV_AVG
+pear-irl pick pick 1 diag-pick-irl-s1-100k --steps 100000 $PREV_AVG
+pear-irl pick pick 2 diag-pick-irl-s2-100k --steps 100000 $PREV_AVG
+pear-irl pick pick 0 diag-pick-irl-rl03-prevgail $PREV_GAIL $PREV_AVG
+pear-bc pick pick 0 diag-pick-bc-irl-settings --set norm_inputs=demos --set gan_beta1=0.5 --set expert_fraction=0.5 --set rl_scale=0.3 $PREV_AVG
+pear-irl maze maze 0 diag-maze-irl-gailfix --set gan_beta1=0.5 --set expert_fraction=0.5 $PREV_AVG
+pear-irl maze maze 0 diag-maze-irl-gailfix-normdemos --set gan_beta1=0.5 --set expert_fraction=0.5 --set norm_inputs=demos $PREV_AVG
+pear-bc pick pick 0 fp32/pear-bc-pick-s0 --set bf16=false $PREV_AVG
+pear-irl pick pick 0 fp32/pear-irl-pick-s0 --set bf16=false $PREV_GAIL --set rl_scale=0.001 $PREV_AVG
+pear-bc maze maze 0 bf16/pear-bc-maze-s0 --set bf16=true $PREV_AVG
+pear-irl maze maze 0 bf16/pear-irl-maze-s0 --set bf16=true $PREV_AVG
+pear-bc maze maze 1 bf16/pear-bc-maze-s1 --set bf16=true $PREV_AVG
+pear-irl maze maze 1 bf16/pear-irl-maze-s1 --set bf16=true $PREV_AVG
+pear-bc pick pick 3 diag-pick-bc-noavg-s3 $PREV_AVG
+pear-irl pick pick 4 diag-pick-irl-noavg-s4 $PREV_AVG
 pear-bc pick pick 0 pear-bc-pick-s0
-pear-irl pick pick 0 diag-pick-irl-prev-s0 $PREV_GAIL --set rl_scale=0.001
+pear-bc pick pick 1 pear-bc-pick-s1
+pear-bc pick pick 2 pear-bc-pick-s2
+pear-bc pick pick 3 pear-bc-pick-s3
+pear-bc pick pick 4 pear-bc-pick-s4
+pear-irl pick pick 0 pear-irl-pick-s0
+pear-irl pick pick 1 pear-irl-pick-s1
+pear-irl pick pick 2 pear-irl-pick-s2
+pear-irl pick pick 3 pear-irl-pick-s3
+pear-irl pick pick 4 pear-irl-pick-s4
 pear-bc maze maze 0 pear-bc-maze-s0
 pear-irl maze maze 0 pear-irl-maze-s0
 pear-bc maze maze 1 pear-bc-maze-s1
 pear-irl maze maze 1 pear-irl-maze-s1
 pear-bc maze maze 2 pear-bc-maze-s2
 pear-irl maze maze 2 pear-irl-maze-s2
-pear-bc maze maze_fixed 0 pear-bc-maze-fixed-s0
-pear-irl maze maze_fixed 0 pear-irl-maze-fixed-s0
-pear-bc maze maze_gates 0 pear-bc-maze-gates-s0
-pear-irl maze maze_gates 0 pear-irl-maze-gates-s0
-pear-bc maze maze_gates 1 pear-bc-maze-gates-s1
-pear-irl maze maze_gates 1 pear-irl-maze-gates-s1
-pear-bc maze maze 0 pear-bc-maze-reflect-s0 --set augment=reflect
-pear-irl maze maze 0 pear-irl-maze-reflect-s0 --set augment=reflect
-pear-bc maze maze 1 pear-bc-maze-reflect-s1 --set augment=reflect
-pear-irl maze maze 1 pear-irl-maze-reflect-s1 --set augment=reflect
-pear-bc maze maze 2 pear-bc-maze-reflect-s2 --set augment=reflect
-pear-irl maze maze 2 pear-irl-maze-reflect-s2 --set augment=reflect
-pear-bc maze maze_gates 0 pear-bc-maze-gates-reflect-s0 --set augment=reflect
-pear-irl maze maze_gates 0 pear-irl-maze-gates-reflect-s0 --set augment=reflect
-pear-bc maze maze_gates 1 pear-bc-maze-gates-reflect-s1 --set augment=reflect
-pear-irl maze maze_gates 1 pear-irl-maze-gates-reflect-s1 --set augment=reflect
-pear-bc maze maze_gates 2 pear-bc-maze-gates-reflect-s2 --set augment=reflect
-pear-irl maze maze_gates 2 pear-irl-maze-gates-reflect-s2 --set augment=reflect
-pear-irl pick pick 0 diag-pick-irl-low --steps 20000 --set il_high=bc $PREV_GAIL --set rl_scale=0.001
-pear-bc pick pick 0 diag-pick-irl-high --steps 20000 --set il_high=irl
-pear-bc pick pick 1 pear-bc-pick-s1
-pear-irl pick pick 1 diag-pick-irl-prev-s1 $PREV_GAIL --set rl_scale=0.001
-pear-irl pick pick 0 diag-pick-irl-tail7 --steps 20000 --set demo_tail=7 $PREV_GAIL --set rl_scale=0.001
-pear-irl pick pick 0 diag-pick-irl-low-tail7 --steps 20000 --set demo_tail=7 --set il_high=bc $PREV_GAIL --set rl_scale=0.001
-pear-irl pick pick 0 diag-pick-irl-low-rl01 --steps 20000 --set il_high=bc $PREV_GAIL --set rl_scale=0.1
-pear-irl pick pick 0 diag-pick-irl-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10 $PREV_GAIL --set rl_scale=0.001
-pear-irl pick pick 0 diag-pick-irl-low-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10 --set il_high=bc $PREV_GAIL --set rl_scale=0.001
-pear-irl maze maze 0 diag-maze-irl-fresh --set train_configs=fresh
-pear-bc maze maze 0 diag-maze-bc-fresh --set train_configs=fresh
-pear-irl maze maze 0 diag-maze-irl-reflect-utd40 --set augment=reflect --set updates_per_episode=40
-pear-bc maze maze 0 diag-maze-pear-bc-reflect-h3x256 --set augment=reflect --set hidden=256,256,256
-pear-irl maze maze 0 diag-maze-pear-irl-reflect-h3x256 --set augment=reflect --set hidden=256,256,256
-pear-irl pick pick 0 pear-irl-pick-s0
-pear-irl pick pick 1 pear-irl-pick-s1
-pear-irl pick pick 2 pear-irl-pick-s2
-pear-irl pick pick 3 pear-irl-pick-s3
-pear-bc pick pick 2 pear-bc-pick-s2
-pear-irl pick pick 0 diag-pick-irl-beta05 --steps 20000 --set norm_inputs=all --set expert_fraction=0.125 --set rl_scale=0.001
-pear-irl pick pick 0 diag-pick-irl-beta05-ef05 --steps 20000 --set norm_inputs=all --set rl_scale=0.001
-pear-irl pick pick 0 diag-pick-irl-beta05-normdemos --steps 20000 --set expert_fraction=0.125 --set rl_scale=0.001
-pear-irl pick pick 0 diag-pick-irl-beta05-ef05-normdemos --steps 20000 --set rl_scale=0.001
-pear-irl pick pick 0 diag-pick-irl-rl0001 --set rl_scale=0.001
-pear-irl pick pick 0 diag-pick-irl-rl0001-tail7 --set rl_scale=0.001 --set demo_tail=7
-pear-irl pick pick 0 diag-pick-irl-rl001 --set rl_scale=0.01
-pear-irl pick pick 0 diag-pick-irl-rl005 --set rl_scale=0.05
-pear-irl pick pick 0 diag-pick-irl-rl01 --set rl_scale=0.1
-pear-irl pick pick 1 diag-pick-irl-rl005-s1 --set rl_scale=0.05
-pear-irl pick pick 1 diag-pick-irl-rl01-s1 --set rl_scale=0.1
-pear-irl pick pick 0 diag-pick-irl-s0-100k --steps 100000
-pear-irl pick pick 1 diag-pick-irl-s1-100k --steps 100000
-pear-irl pick pick 2 diag-pick-irl-s2-100k --steps 100000
-pear-irl pick pick 0 diag-pick-irl-rl03-prevgail $PREV_GAIL
-pear-bc pick pick 0 diag-pick-bc-irl-settings --set norm_inputs=demos --set gan_beta1=0.5 --set expert_fraction=0.5 --set rl_scale=0.3
-pear-irl maze maze 0 diag-maze-irl-gailfix --set gan_beta1=0.5 --set expert_fraction=0.5
-pear-irl maze maze 0 diag-maze-irl-gailfix-normdemos --set gan_beta1=0.5 --set expert_fraction=0.5 --set norm_inputs=demos
-pear-bc pick pick 0 fp32/pear-bc-pick-s0 --set bf16=false
-pear-irl pick pick 0 fp32/pear-irl-pick-s0 --set bf16=false $PREV_GAIL --set rl_scale=0.001
-pear-bc maze maze 0 bf16/pear-bc-maze-s0 --set bf16=true
-pear-irl maze maze 0 bf16/pear-irl-maze-s0 --set bf16=true
-pear-bc maze maze 1 bf16/pear-bc-maze-s1 --set bf16=true
-pear-irl maze maze 1 bf16/pear-irl-maze-s1 --set bf16=true
 RUNS
 # shellcheck disable=SC2046  # one argument per run folder
 $PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name report | sort) --out results/report

@@ -192,8 +192,10 @@ PRESETS: dict[str, dict[str, Any]] = {
     # natively ("auto": 1.6x faster updates at 2x256, same learning on pick; maze overrides it, see docs/learning.md)
     # rl_scale 0.001 as the authors' code, with the RL actor loss divided by mean |Q| (q_normalize) and psi
     # ten times the paper's (CPU_PSI_FACTOR), so imitation keeps its weight while Q grows (see results/README.md)
+    # actor_avg: a slow average of each actor acts in evaluation; the online deterministic policy oscillates
+    # (PEAR-BC pick seed 3: test success 0.84 at 45k, 0.30 at 50k; with the average 0.95, results/README.md)
     "cpu": {"hidden": (256, 256), "batch_size": 256, "gamma": 0.98, "tau": 0.05, "rl_scale": 0.001,
-            "q_normalize": True, "updates_per_episode": 20, "bf16": "auto"},
+            "q_normalize": True, "updates_per_episode": 20, "bf16": "auto", "actor_avg": 0.001},
 }
 
 CPU_PSI_FACTOR = 10.0
