@@ -66,8 +66,9 @@ class Level:
     """One SAC learner over inputs [observation, goal]: normaliser, online buffer, expert rows, terms."""
 
     def __init__(self, obs_dim: int, goal_dim: int, act_dim: int, sac_cfg: SACConfig, cfg: TrainConfig,
-                 capacity: int, reward_fn: Callable, margin: bool, il: str | None = None) -> None:
-        """``il``: this level's imitation term (default ``cfg.il``)."""
+                 capacity: int, reward_fn: Callable, margin: bool, il: str | None = None,
+                 psi: float | None = None) -> None:
+        """``il``, ``psi``: this level's imitation term and its weight (default ``cfg.il``, ``cfg.psi``)."""
         x_dim = obs_dim + goal_dim
         il = cfg.il if il is None else il
         self.cfg = cfg
@@ -78,7 +79,7 @@ class Level:
         if il == "irl" and not dac:  # the actor is the discriminator's generator
             sac_cfg = dataclasses.replace(sac_cfg, actor_beta1=cfg.gan_beta1)
         self.sac = SAC(x_dim, act_dim, sac_cfg)
-        self.terms = make_terms(il, cfg.psi, x_dim, act_dim, q_filter=cfg.bc_qfilter,
+        self.terms = make_terms(il, cfg.psi if psi is None else psi, x_dim, act_dim, q_filter=cfg.bc_qfilter,
                                 disc_hidden=tuple(cfg.hidden), disc_lr=cfg.disc_lr, disc_gp=cfg.disc_gp,
                                 margin_weight=cfg.margin_weight if margin else None,
                                 disc_negatives="online" if dac else "policy", disc_beta1=cfg.gan_beta1)
@@ -324,7 +325,8 @@ class HierarchicalAgent(_AgentBase):
             raise UsageError(f"subgoal_test must be a probability, got {cfg.subgoal_test}")
         high_sac = dataclasses.replace(sac, q_low=-float(spec.c)) if cfg.high_q_low == "c" else sac
         self.high = Level(spec.obs_dim, g, g, high_sac, cfg, max(cfg.buffer_size // spec.c, spec.horizon + 1),
-                          spec.reward_fn, margin=cfg.margin and cfg.margin_level == "high", il=cfg.il_high or cfg.il)
+                          spec.reward_fn, margin=cfg.margin and cfg.margin_level == "high", il=cfg.il_high or cfg.il,
+                          psi=cfg.psi_high or cfg.psi)
         self.low = Level(spec.obs_dim, g, spec.act_dim, sac, cfg, cfg.buffer_size, spec.reward_fn,
                          margin=cfg.margin and cfg.margin_level == "low")
         self.levels = [self.high, self.low]

@@ -83,6 +83,7 @@ class TrainConfig:
     il_high: str = _f("", "imitation term of the high level only, to tell the levels' terms apart (e.g. il=irl, "
                       "il_high=bc); empty = il")
     psi: float = _f(0.005, "IL weight psi")
+    psi_high: float = _f(0.0, "IL weight of the high level alone; 0 = psi (as the paper: one psi for both levels)")
     bc_qfilter: bool = _f(False, "Q-filter the BC term (authors' code)")
     disc_lr: float = _f(1e-3, "discriminator learning rate")
     disc_gp: float = _f(0.0, "gradient penalty weight on the discriminators (0 = off)")

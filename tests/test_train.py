@@ -73,6 +73,14 @@ def test_il_high_sets_the_high_levels_term_only(demos, tmp_path):
     assert np.isfinite(rows[-1]["high/bc"]) and np.isfinite(rows[-1]["low/disc"])
 
 
+def test_psi_high_weights_the_high_levels_term_only(demos, tmp_path):
+    trainer = Trainer(_cfg("pear-bc", demos, psi_high=0.7), tmp_path / "psi")
+    weight = lambda level: next(t.psi for t in level.terms if isinstance(t, BCTerm))
+    assert weight(trainer.agent.high) == 0.7 and weight(trainer.agent.low) == trainer.cfg.psi != 0.7
+    plain = Trainer(_cfg("pear-bc", demos), tmp_path / "plain")
+    assert weight(plain.agent.high) == weight(plain.agent.low) == plain.cfg.psi
+
+
 def test_gan_beta1_reaches_the_gail_levels_actor_and_discriminator_only(demos, tmp_path):
     trainer = Trainer(_cfg("pear-irl", demos, il_high="bc", gan_beta1=0.5), tmp_path / "b")
     beta1 = lambda opt: opt.param_groups[0]["betas"][0]
