@@ -3,10 +3,9 @@
 For a run folder (checkpoint) and N configurations of the train and test splits, with the deterministic
 actor: success rate, how often the low level reaches its subgoal (within the env's delta after its c
 steps), the share of proposed subgoals inside the walls' footprint (the gripper cannot stand there), how
-far each lies from where the gripper stood when it was proposed,
-where failed episodes end (the goal's room or another) and how far their last subgoal lies from the
-goal, and success when the goal's room is next to the
-start's (one gate to pass) or diagonal to it (two gates). ``--high planner`` replaces the trained high
+far each lies from where the gripper stood when it was proposed, where failed episodes end (the goal's
+room or another) and how far their last subgoal lies from the goal, and success when the goal's room is
+next to the start's (one gate to pass) or diagonal to it (two gates). ``--high planner`` replaces the trained high
 level by the expert's RRT planner (the subgoal is the point ``--reach`` metres along a path planned from
 where the gripper stands): success then measures the trained low level alone. ``--low planner`` replaces
 the low level instead (the expert's go-to controller along a path planned to each proposed subgoal):
@@ -39,8 +38,8 @@ def along(path: np.ndarray, dist: float) -> np.ndarray:
 def use_planner(env, agent, high: bool, low: bool, reach: float) -> None:
     """Swap the agent's high and/or low level for the expert's planner (see the module docstring)."""
     planner = RRTExpert(seed=0)
-    state: dict = {}
-    high_act, low_act = agent.high.act, agent.low.act
+    agent_obs: dict = {}  # the env observation of this step (the levels see only their own inputs)
+    planned_for: list = [None]  # the subgoal the low-level planner's path leads to
 
     def plan_high(obs, goal, deterministic):
         pos = agent_obs["achieved_goal"]
@@ -48,12 +47,11 @@ def use_planner(env, agent, high: bool, low: bool, reach: float) -> None:
         return agent.to_unit(np.array([*along(planner.path, reach), pos[2]]))
 
     def plan_low(obs, subgoal, deterministic):
-        if state.get("subgoal") is None or not np.array_equal(state["subgoal"], subgoal):
+        if planned_for[0] is None or not np.array_equal(planned_for[0], subgoal):
             planner.reset(env, {"achieved_goal": agent_obs["achieved_goal"], "desired_goal": subgoal})
-            state["subgoal"] = subgoal.copy()
+            planned_for[0] = subgoal.copy()
         return planner.act(agent_obs)
 
-    agent_obs: dict = {}
     act = agent.act
 
     def act_with_obs(obs, deterministic):
@@ -61,8 +59,10 @@ def use_planner(env, agent, high: bool, low: bool, reach: float) -> None:
         return act(obs, deterministic)
 
     agent.act = act_with_obs
-    agent.high.act = plan_high if high else high_act
-    agent.low.act = plan_low if low else low_act
+    if high:
+        agent.high.act = plan_high
+    if low:
+        agent.low.act = plan_low
 
 
 def main() -> None:

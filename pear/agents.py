@@ -158,8 +158,9 @@ class Level:
         return {"actor": copy(self.sac.eval_actor.state_dict()), "norm": copy(self.norm.state_dict())}
 
     def load_policy_state(self, state: dict[str, Any]) -> None:
-        for actor in {id(a): a for a in (self.sac.actor, self.sac.eval_actor)}.values():
-            actor.load_state_dict(state["actor"])
+        self.sac.actor.load_state_dict(state["actor"])
+        if self.sac.actor_avg is not None:  # the snapshot holds the averaged actor: both act as it did
+            self.sac.actor_avg.load_state_dict(state["actor"])
         self.norm.load_state_dict(state["norm"])
 
 
