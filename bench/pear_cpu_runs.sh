@@ -132,3 +132,4 @@ pear-irl pick pick 3 diag-pick-irl-s3-100k-avg --steps 100000
 RUNS
 # shellcheck disable=SC2046  # one argument per run folder
 $PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name report | sort) --out results/report
+$PEAR report results/pear-{bc,irl}-pick-s* results/pear-{bc,irl}-maze-s? --out results/report/preset

@@ -182,10 +182,10 @@ def plot_curves(runs: list[Run], out_dir: Path, key: str = "test_success", ylabe
         ax.set_ylabel(ylabel)
         ax.set_title(env)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-        fig.tight_layout()
+        # below the axes: with many variants (ablations) a legend inside would cover the curves
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.2), frameon=False)
         path = out_dir / f"{key}_{env}.png"
-        fig.savefig(path, dpi=120)
+        fig.savefig(path, dpi=120, bbox_inches="tight")
         plt.close(fig)
         written.append(path)
     return written
