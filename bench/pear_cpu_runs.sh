@@ -8,7 +8,7 @@
 # updates); pick PEAR-IRL with the previous pick settings (diag-pick-irl-prev-*, and the older diag-pick-irl
 # rows with the same four --set values), the GAIL fixes one by one and an RL-weight sweep. Every run before
 # the cpu preset's averaged evaluation actor carries $PREV_AVG (the previous preset's seeds: diag-*-noavg-*);
-# the last block is the preset as it stands (pick seeds 0-4, maze seeds 0-2 of PEAR-BC, 0-1 of PEAR-IRL) and
+# the last block is the preset as it stands (pick seeds 0-4, maze seeds 0-2) and
 # two diagnostics with it (a ten times larger high-level psi on the maze, pick PEAR-IRL at 100k). The cpu preset
 # runs pick in bf16 (where the CPU has it) and maze in fp32; fp32/ and bf16/ hold the other precision of the same runs (the bf16
 # comparison), which the report leaves out. Demos are collected first when missing; training reads the env options from
@@ -127,6 +127,7 @@ pear-irl maze maze 0 pear-irl-maze-s0
 pear-bc maze maze 1 pear-bc-maze-s1
 pear-irl maze maze 1 pear-irl-maze-s1
 pear-bc maze maze 2 pear-bc-maze-s2
+pear-irl maze maze 2 pear-irl-maze-s2
 pear-bc maze maze 0 diag-maze-bc-psihigh01 --set psi_high=0.1
 pear-irl pick pick 3 diag-pick-irl-s3-100k-avg --steps 100000
 RUNS
