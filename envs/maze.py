@@ -309,38 +309,45 @@ class MazeEnv(PearGoalEnv):
 
     def reflect(self, obs: np.ndarray, goals: Sequence[np.ndarray], action: np.ndarray | None,
                 flip: np.ndarray) -> tuple[np.ndarray, list[np.ndarray], np.ndarray | None]:
-        """Rows (N, ...) mirrored about the grid's centre lines: ``flip`` (N,) bit 0 mirrors x, bit 1 mirrors
-        y. A mirrored layout is one the generator could draw (wall and gate ranges are symmetric) and the
-        mirrored motion is the same motion, so training rows can be mirrored to see four times as many
-        layouts (``augment=reflect``). Observation, goal-space points (xyz: goals, subgoals) and action (a[:2]
-        planar) are mirrored together; the fingers' footprint is mirror-symmetric, so no transition changes
-        its outcome."""
+        """Rows (N, ...) mapped by a symmetry of the square grid: ``flip`` (N,) bit 2 first transposes
+        (swaps x and y about the centre: the vertical wall becomes the horizontal one), then bit 0 mirrors
+        x and bit 1 mirrors y. The image of a layout is one the generator could draw (wall and gate ranges
+        are the same along both axes and symmetric) and the image of a motion is the same motion, so
+        training rows can be mapped to see four (mirrors, ``augment=reflect``) or eight (with transposes,
+        ``augment=dihedral``) times as many layouts. Observation, goal-space points (xyz: goals,
+        subgoals) and action (a[:2] planar) are mapped together. The fingers' footprint is mirror-
+        symmetric, so no mirrored transition changes its outcome; transposed ones are exact up to the
+        footprint's 1.4 mm difference between its x and y half-widths (13.5 vs 14.9 mm)."""
         obs = np.array(obs, dtype=np.float64)
         goals = [np.array(g, dtype=np.float64) for g in goals]
-        fx, fy = (flip & 1).astype(bool), (flip & 2).astype(bool)
+        fx, fy, ft = (flip & 1).astype(bool), (flip & 2).astype(bool), (flip & 4).astype(bool)
         centre = np.array(GRID_CENTER)
 
-        def mirror_xy(xy: np.ndarray) -> None:  # in place, (N, 2)
+        def map_xy(xy: np.ndarray) -> None:  # in place, (N, 2)
+            xy[ft] = centre + (xy[ft] - centre)[:, ::-1]
             xy[fx, 0] = 2 * centre[0] - xy[fx, 0]
             xy[fy, 1] = 2 * centre[1] - xy[fy, 1]
 
-        mirror_xy(obs[:, :2])
+        map_xy(obs[:, :2])
         for g in goals:
-            mirror_xy(g[:, :2])
+            map_xy(g[:, :2])
         if self.obs_mode == "grid":
             grid = obs[:, 3:].reshape(-1, W, H)
+            grid[ft] = grid[ft].transpose(0, 2, 1)
             grid[fx] = grid[fx, ::-1, :]
             grid[fy] = grid[fy, :, ::-1]
             obs[:, 3:] = grid.reshape(len(obs), -1)
         else:  # gates: left/right gate of the horizontal wall, lower/upper gate of the vertical wall
             gates = obs[:, 3:].reshape(-1, 4, 2)
+            gates[ft] = gates[ft][:, [2, 3, 0, 1]]  # a transpose swaps the walls, left/right -> lower/upper
             for k in range(4):
-                mirror_xy(gates[:, k])
+                map_xy(gates[:, k])
             gates[fx, :2] = gates[fx, 1::-1]
             gates[fy, 2:] = gates[fy, :1:-1]
             obs[:, 3:] = gates.reshape(len(obs), -1)
         if action is not None:
             action = np.array(action)
+            action[ft, :2] = action[ft, 1::-1]
             action[fx, 0] *= -1
             action[fy, 1] *= -1
         return obs, goals, action

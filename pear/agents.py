@@ -222,9 +222,10 @@ class _AgentBase:
         pass
 
     def _set_augment(self, level: Level, to_goal: Callable | None = None, from_goal: Callable | None = None) -> None:
-        """``augment=reflect``: each row of the level's batches is mirrored by one of the env's four
-        reflections, drawn uniformly (identity included). Actions are mirrored as env actions, or, given
-        ``to_goal``/``from_goal`` (the high level's unit subgoals), as goal-space points."""
+        """``augment=reflect`` / ``dihedral``: each row of the level's batches is mapped by one of the env's
+        four mirrors / eight mirrors and transposes, drawn uniformly (identity included). Actions are mapped
+        as env actions, or, given ``to_goal``/``from_goal`` (the high level's unit subgoals), as goal-space
+        points."""
         if self.cfg.augment == "none":
             return
         reflect = self.spec.reflect
@@ -232,7 +233,7 @@ class _AgentBase:
             raise UsageError(f"augment={self.cfg.augment} needs an env with reflect() (maze has one)")
 
         def augment(b: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, np.ndarray]:
-            flip = rng.integers(4, size=len(b["obs"]))
+            flip = rng.integers(8 if self.cfg.augment == "dihedral" else 4, size=len(b["obs"]))
             if to_goal is None:
                 obs, (goal,), act = reflect(b["obs"], [b["goal"]], b["act"], flip)
             else:

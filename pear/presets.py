@@ -75,8 +75,9 @@ class TrainConfig:
                              "transition with the proposed subgoal, reward -c, no bootstrap); 0 = off, HAC: 0.2")
     high_q_low: str = _f("gamma", "lower bound of the high level's clipped targets: gamma = -1/(1-gamma), "
                          "c = -c (HAC: the subgoal-test penalty)")
-    augment: str = _f("none", "training-row augmentation: none, or reflect (each batch row mirrored by one of the "
-                      "env's reflections, maze: four mirror images of every layout; needs env.reflect)")
+    augment: str = _f("none", "training-row augmentation: none, reflect (each batch row mirrored by one of the "
+                      "env's reflections, maze: four mirror images of every layout) or dihedral (mirrors and "
+                      "transposes, maze: eight images); needs env.reflect")
     random_eps: float = _f(0.0, "probability of a uniformly random action / subgoal while training")
     # --- imitation
     il: str = _f("irl", "imitation term at both levels: none, bc, irl")
@@ -140,7 +141,7 @@ class TrainConfig:
 CHOICES: dict[str, tuple[str, ...]] = {
     "il": ("none", "bc", "irl"), "il_high": ("", "none", "bc", "irl"), "relabel": ("adaptive", "fixed", "none"),
     "relabel_choose": ("last_reachable", "first_failing"), "relabel_action": ("prev", "init"),
-    "margin_level": ("low", "high"), "augment": ("none", "reflect"), "reward_source": ("env", "discriminator"),
+    "margin_level": ("low", "high"), "augment": ("none", "reflect", "dihedral"), "reward_source": ("env", "discriminator"),
     "high_q_low": ("gamma", "c"), "train_configs": ("pool", "fresh"),
     "norm_inputs": ("all", "demos"),
 }

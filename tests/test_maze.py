@@ -260,8 +260,10 @@ def test_gates_observation_gives_the_layout_as_gate_coordinates():
         MazeEnv(obs_mode="nope")
 
 
-def _mirror_config(cfg: np.ndarray, fx: bool, fy: bool) -> np.ndarray:
+def _mirror_config(cfg: np.ndarray, fx: bool, fy: bool, ft: bool = False) -> np.ndarray:
     wc, wr, gl, gr, gd, gu, si, sj, gi, gj = (int(v) for v in cfg)
+    if ft:  # transpose first: the walls swap, and each cell (i, j) becomes (j, i)
+        wc, wr, gl, gr, gd, gu, si, sj, gi, gj = wr, wc, gd, gu, gl, gr, sj, si, gj, gi
     if fx:
         wc, gl, gr, si, gi = W - 1 - wc, W - 1 - gr, W - 1 - gl, W - 1 - si, W - 1 - gi
     if fy:
@@ -277,14 +279,15 @@ def _start_on(env: MazeEnv, cfg: np.ndarray) -> dict:
 
 @pytest.mark.parametrize("obs_mode", ["grid", "gates"])
 def test_reflect_gives_the_mirrored_layouts_observation_and_motion(obs_mode):
-    """reflect() of a row equals the row of the mirrored layout, and mirrored actions move the gripper to
-    the mirrored place (so augment=reflect trains on transitions the env would produce)."""
+    """reflect() of a row equals the row of the mirrored (and, with bit 2, transposed) layout, and mapped
+    actions move the gripper to the mapped place (so augment=reflect/dihedral trains on transitions the env
+    would produce; transposes up to the fingers' 1.4 mm x/y footprint difference)."""
     env, twin = MazeEnv(obs_mode=obs_mode), MazeEnv(obs_mode=obs_mode)
     cfg = env.config_pool()["train"][5]
     actions = np.random.default_rng(0).uniform(-1, 1, (12, 4))
-    for flip in (1, 2, 3):
+    for flip in range(1, 8):
         obs = _start_on(env, cfg)
-        mirrored = _start_on(twin, _mirror_config(cfg, bool(flip & 1), bool(flip & 2)))
+        mirrored = _start_on(twin, _mirror_config(cfg, bool(flip & 1), bool(flip & 2), bool(flip & 4)))
         f = np.array([flip])
         rows = lambda v: np.repeat(v[None], 12, axis=0)
         o, (g,), a = env.reflect(rows(obs["observation"]), [rows(obs["desired_goal"])], actions, np.full(12, flip))
@@ -296,7 +299,9 @@ def test_reflect_gives_the_mirrored_layouts_observation_and_motion(obs_mode):
             q = twin.step(a[k])[0]["achieved_goal"]
         _, (p_mirrored,), _ = env.reflect(obs["observation"][None], [p[None]], None, f)
         np.testing.assert_allclose(p_mirrored[0], q, atol=5e-3)
-        back = env.reflect(*env.reflect(obs["observation"][None], [obs["desired_goal"][None]], actions[:1], f), f)
+        inverse = np.array([{5: 6, 6: 5}.get(flip, flip)])  # x-mirror after transpose = transpose after y-mirror
+        back = env.reflect(*env.reflect(obs["observation"][None], [obs["desired_goal"][None]], actions[:1], f),
+                           inverse)
         np.testing.assert_allclose(back[0][0], obs["observation"])
         np.testing.assert_allclose(back[2], actions[:1])
 
