@@ -261,18 +261,19 @@ def test_training_env_takes_the_demo_files_env_options(tmp_path):
         demo_env_kwargs(resolve("pear-bc", "pick", overrides={"demos": str(path)}))
 
 
-def test_augment_reflect_mirrors_maze_rows_and_needs_an_env_that_can(demos, tmp_path):
-    """augment=reflect: the maze levels train on mirrored rows (same rewards: mirroring keeps distances);
-    an env without reflect() is a usage error."""
+@pytest.mark.parametrize("augment, n_maps", [("reflect", 4), ("dihedral", 8)])
+def test_augment_reflect_mirrors_maze_rows_and_needs_an_env_that_can(demos, tmp_path, augment, n_maps):
+    """augment=reflect/dihedral: the maze levels train on mirrored (and transposed) rows (same rewards: the
+    maps keep distances); an env without reflect() is a usage error."""
     from pear.collect import collect
     from pear.errors import UsageError
 
     with pytest.raises(UsageError, match="reflect"):
-        Trainer(_cfg("pear-bc", demos, augment="reflect"), tmp_path / "pm")
+        Trainer(_cfg("pear-bc", demos, augment=augment), tmp_path / "pm")
     path = tmp_path / "maze.h5"
     collect("maze", 2, path)
     over = {**SMALL, "demos": str(path), "steps": 450, "eval_every": 450, "repopulate_every": 450}
-    trainer = Trainer(resolve("pear-bc", "maze", "cpu", {**over, "augment": "reflect"}), tmp_path / "maze")
+    trainer = Trainer(resolve("pear-bc", "maze", "cpu", {**over, "augment": augment}), tmp_path / "maze")
     rows = trainer.run()
     assert np.isfinite(rows[-1]["low/bc"]) and np.isfinite(rows[-1]["high/bc"])
     for level in (trainer.agent.high, trainer.agent.low):
@@ -287,7 +288,7 @@ def test_augment_reflect_mirrors_maze_rows_and_needs_an_env_that_can(demos, tmp_
     agent, env = trainer.agent, trainer.eval_env
     raw = mix(agent.high.buffer.sample(64, np.random.default_rng(5)), None)
     out = agent.high.augment(raw, np.random.default_rng(6))
-    flip = np.random.default_rng(6).integers(4, size=64)
+    flip = np.random.default_rng(6).integers(n_maps, size=64)
     want = env.reflect(raw["obs"], [agent.to_goal(raw["act"])], None, flip)[1][0]
     np.testing.assert_allclose(agent.to_goal(out["act"]), np.clip(want, agent.spec.goal_low, agent.spec.goal_high),
                                atol=1e-5)
