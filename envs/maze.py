@@ -317,7 +317,8 @@ class MazeEnv(PearGoalEnv):
         ``augment=dihedral``) times as many layouts. Observation, goal-space points (xyz: goals,
         subgoals) and action (a[:2] planar) are mapped together. The fingers' footprint is mirror-
         symmetric, so no mirrored transition changes its outcome; transposed ones are exact up to the
-        footprint's 1.4 mm difference between its x and y half-widths (13.5 vs 14.9 mm)."""
+        footprint's 1.4 mm difference between its x and y half-widths (13.5 vs 14.9 mm), which can decide
+        whether a move along a gate catches its edge (then the two end up to ~1.4 cm apart)."""
         obs = np.array(obs, dtype=np.float64)
         goals = [np.array(g, dtype=np.float64) for g in goals]
         fx, fy, ft = (flip & 1).astype(bool), (flip & 2).astype(bool), (flip & 4).astype(bool)
@@ -351,6 +352,18 @@ class MazeEnv(PearGoalEnv):
             action[fx, 0] *= -1
             action[fy, 1] *= -1
         return obs, goals, action
+
+    def mapped_config(self, config: np.ndarray, flip: int) -> np.ndarray:
+        """The configuration (walls, gates, start, goal) whose scene is ``reflect``'s image of ``config``'s
+        under ``flip`` (bit 2 transposes first, then bit 0 mirrors x, bit 1 mirrors y)."""
+        wc, wr, gl, gr, gd, gu, si, sj, gi, gj = (int(v) for v in np.rint(config))
+        if flip & 4:  # the walls swap, and each cell (i, j) becomes (j, i)
+            wc, wr, gl, gr, gd, gu, si, sj, gi, gj = wr, wc, gd, gu, gl, gr, sj, si, gj, gi
+        if flip & 1:
+            wc, gl, gr, si, gi = W - 1 - wc, W - 1 - gr, W - 1 - gl, W - 1 - si, W - 1 - gi
+        if flip & 2:
+            wr, gd, gu, sj, gj = H - 1 - wr, H - 1 - gu, H - 1 - gd, H - 1 - sj, H - 1 - gj
+        return np.array([wc, wr, gl, gr, gd, gu, si, sj, gi, gj], dtype=np.float64)
 
     def wall_grid(self) -> np.ndarray:
         """(W, H) bool: True where a wall block stands (index [column i, row j])."""

@@ -212,8 +212,11 @@ CPU_ENV: dict[str, dict[str, Any]] = {
     # at 60k steps on test layouts, PEAR-BC 0.03 (0.001) / 0.19 (0.01) / 0.19 (0.1) / 0.07 (1.0, 30k)
     # fp32 (bf16=False): with bf16 the maze runs ended lower on each of 4 paired runs (-0.02 to -0.06 test
     # success, results/README.md), while pick did not (+0.09)
+    # augment=dihedral: every training row mapped by one of the grid's eight symmetries, so the 100 train
+    # layouts count as 800; test success (seeds 0 / 1) PEAR-BC 0.34 / 0.29 -> 0.47 / 0.46, PEAR-IRL 0.22 /
+    # 0.24 -> 0.37 / 0.48 (mirrors alone, augment=reflect, gave about half of that, results/README.md)
     "maze": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10,
-             "relabel_normalize": False, "q_thresh": -13.0, "rl_scale": 0.1, "bf16": False},
+             "relabel_normalize": False, "q_thresh": -13.0, "rl_scale": 0.1, "bf16": False, "augment": "dihedral"},
 }
 
 

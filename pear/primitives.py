@@ -182,6 +182,25 @@ class PrimitiveEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.horizon = -(-int(base.horizon) // self.max_steps)
         #: primitive calls per decision (a primitive is the unit of control here)
         self.c = 1
+        if isinstance(self.prims, _MazePrimitives) and hasattr(base, "reflect"):
+            self.reflect = self._reflect_planar  # augment=reflect/dihedral: every argument is a planar xy
+
+    def _reflect_planar(self, obs: np.ndarray, goals: list[np.ndarray], action: np.ndarray | None,
+                        flip: np.ndarray) -> tuple[np.ndarray, list[np.ndarray], np.ndarray | None]:
+        """The underlying maze's ``reflect`` for observations and goals; the primitive actions' arguments
+        (``move_to``'s point, scaled into bounds symmetric about the grid's centre, and ``move_by``'s
+        displacement) are mapped as planar vectors, the scores kept."""
+        obs, goals, _ = self.env.unwrapped.reflect(obs, goals, None, flip)
+        if action is None:
+            return obs, goals, None
+        action = np.array(action)
+        fx, fy, ft = (flip & 1).astype(bool), (flip & 2).astype(bool), (flip & 4).astype(bool)
+        for sl in self._args:
+            xy = action[:, sl]  # a view: the maps below write into action
+            xy[ft] = xy[ft][:, ::-1]
+            xy[fx, 0] *= -1
+            xy[fy, 1] *= -1
+        return obs, goals, action
 
     def decode(self, action: np.ndarray) -> tuple[Primitive, np.ndarray]:
         """(primitive, its arguments) of an action: argmax of the scores, then that primitive's slice."""

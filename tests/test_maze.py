@@ -260,17 +260,6 @@ def test_gates_observation_gives_the_layout_as_gate_coordinates():
         MazeEnv(obs_mode="nope")
 
 
-def _mirror_config(cfg: np.ndarray, fx: bool, fy: bool, ft: bool = False) -> np.ndarray:
-    wc, wr, gl, gr, gd, gu, si, sj, gi, gj = (int(v) for v in cfg)
-    if ft:  # transpose first: the walls swap, and each cell (i, j) becomes (j, i)
-        wc, wr, gl, gr, gd, gu, si, sj, gi, gj = wr, wc, gd, gu, gl, gr, sj, si, gj, gi
-    if fx:
-        wc, gl, gr, si, gi = W - 1 - wc, W - 1 - gr, W - 1 - gl, W - 1 - si, W - 1 - gi
-    if fy:
-        wr, gd, gu, sj, gj = H - 1 - wr, H - 1 - gu, H - 1 - gd, H - 1 - sj, H - 1 - gj
-    return np.array([wc, wr, gl, gr, gd, gu, si, sj, gi, gj], dtype=np.float64)
-
-
 def _start_on(env: MazeEnv, cfg: np.ndarray) -> dict:
     obs, info = env.reset(options={"config": cfg})
     assert info["split"] == "custom"
@@ -287,7 +276,7 @@ def test_reflect_gives_the_mirrored_layouts_observation_and_motion(obs_mode):
     actions = np.random.default_rng(0).uniform(-1, 1, (12, 4))
     for flip in range(1, 8):
         obs = _start_on(env, cfg)
-        mirrored = _start_on(twin, _mirror_config(cfg, bool(flip & 1), bool(flip & 2), bool(flip & 4)))
+        mirrored = _start_on(twin, env.mapped_config(cfg, flip))
         f = np.array([flip])
         rows = lambda v: np.repeat(v[None], 12, axis=0)
         o, (g,), a = env.reflect(rows(obs["observation"]), [rows(obs["desired_goal"])], actions, np.full(12, flip))

@@ -193,3 +193,28 @@ def test_raps_on_rope_is_a_one_line_usage_error(tmp_path, capsys):
 def test_primitives_refuse_demo_imitation():
     with pytest.raises(UsageError, match="il=none"):
         Trainer(resolve("raps", "maze", "cpu", {**SMALL, "il": "bc"}), "unused")
+
+
+def test_maze_primitive_actions_map_with_the_layout():
+    """augment=reflect/dihedral on raps: a mapped primitive action on the mapped layout moves the gripper to
+    the mapped place (move_to's point and move_by's displacement are planar vectors; scores are kept)."""
+    env, twin = PrimitiveEnv(pear.envs.make("maze")), PrimitiveEnv(pear.envs.make("maze"))
+    cfg = env.unwrapped.config_pool()["train"][3]
+    rng = np.random.default_rng(2)
+    for flip in (1, 2, 4, 7):
+        f = np.array([flip])
+        obs, _ = env.reset(options={"config": cfg})
+        images, _, _ = env.reflect(obs["observation"][None], [], None, f)
+        twin_obs, _ = twin.reset(options={"config": env.unwrapped.mapped_config(cfg, flip)})
+        np.testing.assert_allclose(images[0, 3:], twin_obs["observation"][3:])
+        for _ in range(3):
+            a = rng.uniform(-1, 1, env.action_space.shape)
+            mapped = env.reflect(obs["observation"][None], [], a[None], f)[2][0]
+            assert mapped[:2].tolist() == a[:2].tolist()
+            obs = env.step(a)[0]
+            q = twin.step(mapped)[0]["achieved_goal"]
+            p = env.reflect(obs["observation"][None], [obs["achieved_goal"][None]], None, f)[1][0][0]
+            # transposes are exact up to the fingers' 1.4 mm x/y footprint difference, which can decide
+            # whether a 15-step move catches a gate's edge (1.4 cm apart here)
+            np.testing.assert_allclose(p[:2], q[:2], atol=2e-2 if flip & 4 else 5e-3)
+
