@@ -8,8 +8,11 @@
 # updates); pick PEAR-IRL with the previous pick settings (diag-pick-irl-prev-*, and the older diag-pick-irl
 # rows with the same four --set values), the GAIL fixes one by one and an RL-weight sweep. Every run before
 # the cpu preset's averaged evaluation actor carries $PREV_AVG (the previous preset's seeds: diag-*-noavg-*);
-# the last block is the preset as it stands (pick seeds 0-4, maze seeds 0-2) and
-# two diagnostics with it (a ten times larger high-level psi on the maze, pick PEAR-IRL at 100k). The cpu preset
+# then the preset with the averaged actor (pick seeds 0-4, maze seeds 0-2) and two diagnostics with it (a ten
+# times larger high-level psi on the maze, pick PEAR-IRL at 100k); every maze run before the preset's eight-fold
+# layout augmentation (augment=dihedral) carries $PREV_AUG (its seeds: diag-maze-*-noaug-*); the last block is
+# the maze preset as it stands (seeds 0-2), the same with the gates observation, and four diagnostics (a
+# higher threshold, a 5-step window, a miss penalty, hindsight actions). The cpu preset
 # runs pick in bf16 (where the CPU has it) and maze in fp32; fp32/ and bf16/ hold the other precision of the same runs (the bf16
 # comparison), which the report leaves out. Demos are collected first when missing; training reads the env options from
 # the demo file. Each run's metrics.jsonl, config.json and env.json are copied to results/<run>/, and
@@ -30,6 +33,8 @@ collect maze_gates maze --set obs_mode=gates
 PREV_GAIL="--set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125"
 # the runs made before the cpu preset's averaged evaluation actor (actor_avg 0.001, results/README.md)
 PREV_AVG="--set actor_avg=0"
+# the maze runs made before the cpu preset's eight-fold layout augmentation (augment=dihedral, results/README.md)
+PREV_AUG="--set augment=none"
 # algo env demo-file seed run-name [extra pear-train arguments]
 while read -r algo env demo seed name extra; do
   [ -n "$algo" ] || continue
@@ -43,18 +48,18 @@ while read -r algo env demo seed name extra; do
 done <<RUNS
 pear-bc pick pick 0 diag-pick-bc-noavg-s0 $PREV_AVG
 pear-irl pick pick 0 diag-pick-irl-prev-s0 $PREV_GAIL --set rl_scale=0.001 $PREV_AVG
-pear-bc maze maze 0 diag-maze-bc-noavg-s0 $PREV_AVG
-pear-irl maze maze 0 diag-maze-irl-noavg-s0 $PREV_AVG
-pear-bc maze maze 1 diag-maze-bc-noavg-s1 $PREV_AVG
-pear-irl maze maze 1 diag-maze-irl-noavg-s1 $PREV_AVG
-pear-bc maze maze 2 diag-maze-bc-noavg-s2 $PREV_AVG
-pear-irl maze maze 2 diag-maze-irl-noavg-s2 $PREV_AVG
-pear-bc maze maze_fixed 0 pear-bc-maze-fixed-s0 $PREV_AVG
-pear-irl maze maze_fixed 0 pear-irl-maze-fixed-s0 $PREV_AVG
-pear-bc maze maze_gates 0 pear-bc-maze-gates-s0 $PREV_AVG
-pear-irl maze maze_gates 0 pear-irl-maze-gates-s0 $PREV_AVG
-pear-bc maze maze_gates 1 pear-bc-maze-gates-s1 $PREV_AVG
-pear-irl maze maze_gates 1 pear-irl-maze-gates-s1 $PREV_AVG
+pear-bc maze maze 0 diag-maze-bc-noavg-s0 $PREV_AVG $PREV_AUG
+pear-irl maze maze 0 diag-maze-irl-noavg-s0 $PREV_AVG $PREV_AUG
+pear-bc maze maze 1 diag-maze-bc-noavg-s1 $PREV_AVG $PREV_AUG
+pear-irl maze maze 1 diag-maze-irl-noavg-s1 $PREV_AVG $PREV_AUG
+pear-bc maze maze 2 diag-maze-bc-noavg-s2 $PREV_AVG $PREV_AUG
+pear-irl maze maze 2 diag-maze-irl-noavg-s2 $PREV_AVG $PREV_AUG
+pear-bc maze maze_fixed 0 pear-bc-maze-fixed-s0 $PREV_AVG $PREV_AUG
+pear-irl maze maze_fixed 0 pear-irl-maze-fixed-s0 $PREV_AVG $PREV_AUG
+pear-bc maze maze_gates 0 pear-bc-maze-gates-s0 $PREV_AVG $PREV_AUG
+pear-irl maze maze_gates 0 pear-irl-maze-gates-s0 $PREV_AVG $PREV_AUG
+pear-bc maze maze_gates 1 pear-bc-maze-gates-s1 $PREV_AVG $PREV_AUG
+pear-irl maze maze_gates 1 pear-irl-maze-gates-s1 $PREV_AVG $PREV_AUG
 pear-bc maze maze 0 pear-bc-maze-reflect-s0 --set augment=reflect $PREV_AVG
 pear-irl maze maze 0 pear-irl-maze-reflect-s0 --set augment=reflect $PREV_AVG
 pear-bc maze maze 1 pear-bc-maze-reflect-s1 --set augment=reflect $PREV_AVG
@@ -76,8 +81,8 @@ pear-irl pick pick 0 diag-pick-irl-low-tail7 --steps 20000 --set demo_tail=7 --s
 pear-irl pick pick 0 diag-pick-irl-low-rl01 --steps 20000 --set il_high=bc $PREV_GAIL --set rl_scale=0.1 $PREV_AVG
 pear-irl pick pick 0 diag-pick-irl-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10 $PREV_GAIL --set rl_scale=0.001 $PREV_AVG
 pear-irl pick pick 0 diag-pick-irl-low-tail7-gp10 --steps 20000 --set demo_tail=7 --set disc_gp=10 --set il_high=bc $PREV_GAIL --set rl_scale=0.001 $PREV_AVG
-pear-irl maze maze 0 diag-maze-irl-fresh --set train_configs=fresh $PREV_AVG
-pear-bc maze maze 0 diag-maze-bc-fresh --set train_configs=fresh $PREV_AVG
+pear-irl maze maze 0 diag-maze-irl-fresh --set train_configs=fresh $PREV_AVG $PREV_AUG
+pear-bc maze maze 0 diag-maze-bc-fresh --set train_configs=fresh $PREV_AVG $PREV_AUG
 pear-irl maze maze 0 diag-maze-irl-reflect-utd40 --set augment=reflect --set updates_per_episode=40 $PREV_AVG
 pear-bc maze maze 0 diag-maze-pear-bc-reflect-h3x256 --set augment=reflect --set hidden=256,256,256 $PREV_AVG
 pear-irl maze maze 0 diag-maze-pear-irl-reflect-h3x256 --set augment=reflect --set hidden=256,256,256 $PREV_AVG
@@ -102,14 +107,14 @@ pear-irl pick pick 1 diag-pick-irl-s1-100k --steps 100000 $PREV_AVG
 pear-irl pick pick 2 diag-pick-irl-s2-100k --steps 100000 $PREV_AVG
 pear-irl pick pick 0 diag-pick-irl-rl03-prevgail $PREV_GAIL $PREV_AVG
 pear-bc pick pick 0 diag-pick-bc-irl-settings --set norm_inputs=demos --set gan_beta1=0.5 --set expert_fraction=0.5 --set rl_scale=0.3 $PREV_AVG
-pear-irl maze maze 0 diag-maze-irl-gailfix --set gan_beta1=0.5 --set expert_fraction=0.5 $PREV_AVG
-pear-irl maze maze 0 diag-maze-irl-gailfix-normdemos --set gan_beta1=0.5 --set expert_fraction=0.5 --set norm_inputs=demos $PREV_AVG
+pear-irl maze maze 0 diag-maze-irl-gailfix --set gan_beta1=0.5 --set expert_fraction=0.5 $PREV_AVG $PREV_AUG
+pear-irl maze maze 0 diag-maze-irl-gailfix-normdemos --set gan_beta1=0.5 --set expert_fraction=0.5 --set norm_inputs=demos $PREV_AVG $PREV_AUG
 pear-bc pick pick 0 fp32/pear-bc-pick-s0 --set bf16=false $PREV_AVG
 pear-irl pick pick 0 fp32/pear-irl-pick-s0 --set bf16=false $PREV_GAIL --set rl_scale=0.001 $PREV_AVG
-pear-bc maze maze 0 bf16/pear-bc-maze-s0 --set bf16=true $PREV_AVG
-pear-irl maze maze 0 bf16/pear-irl-maze-s0 --set bf16=true $PREV_AVG
-pear-bc maze maze 1 bf16/pear-bc-maze-s1 --set bf16=true $PREV_AVG
-pear-irl maze maze 1 bf16/pear-irl-maze-s1 --set bf16=true $PREV_AVG
+pear-bc maze maze 0 bf16/pear-bc-maze-s0 --set bf16=true $PREV_AVG $PREV_AUG
+pear-irl maze maze 0 bf16/pear-irl-maze-s0 --set bf16=true $PREV_AVG $PREV_AUG
+pear-bc maze maze 1 bf16/pear-bc-maze-s1 --set bf16=true $PREV_AVG $PREV_AUG
+pear-irl maze maze 1 bf16/pear-irl-maze-s1 --set bf16=true $PREV_AVG $PREV_AUG
 pear-bc pick pick 3 diag-pick-bc-noavg-s3 $PREV_AVG
 pear-irl pick pick 4 diag-pick-irl-noavg-s4 $PREV_AVG
 pear-bc pick pick 0 pear-bc-pick-s0
@@ -122,14 +127,30 @@ pear-irl pick pick 1 pear-irl-pick-s1
 pear-irl pick pick 2 pear-irl-pick-s2
 pear-irl pick pick 3 pear-irl-pick-s3
 pear-irl pick pick 4 pear-irl-pick-s4
+pear-bc maze maze 0 diag-maze-bc-noaug-s0 $PREV_AUG
+pear-irl maze maze 0 diag-maze-irl-noaug-s0 $PREV_AUG
+pear-bc maze maze 1 diag-maze-bc-noaug-s1 $PREV_AUG
+pear-irl maze maze 1 diag-maze-irl-noaug-s1 $PREV_AUG
+pear-bc maze maze 2 diag-maze-bc-noaug-s2 $PREV_AUG
+pear-irl maze maze 2 diag-maze-irl-noaug-s2 $PREV_AUG
+pear-bc maze maze 0 diag-maze-bc-psihigh01 --set psi_high=0.1 $PREV_AUG
+pear-irl pick pick 3 diag-pick-irl-s3-100k-avg --steps 100000
 pear-bc maze maze 0 pear-bc-maze-s0
 pear-irl maze maze 0 pear-irl-maze-s0
 pear-bc maze maze 1 pear-bc-maze-s1
 pear-irl maze maze 1 pear-irl-maze-s1
 pear-bc maze maze 2 pear-bc-maze-s2
 pear-irl maze maze 2 pear-irl-maze-s2
-pear-bc maze maze 0 diag-maze-bc-psihigh01 --set psi_high=0.1
-pear-irl pick pick 3 diag-pick-irl-s3-100k-avg --steps 100000
+pear-bc maze maze_gates 0 pear-bc-maze-gates-dihedral-s0
+pear-irl maze maze_gates 0 pear-irl-maze-gates-dihedral-s0
+pear-bc maze maze_gates 1 pear-bc-maze-gates-dihedral-s1
+pear-irl maze maze_gates 1 pear-irl-maze-gates-dihedral-s1
+pear-bc maze maze_gates 2 pear-bc-maze-gates-dihedral-s2
+pear-irl maze maze_gates 2 pear-irl-maze-gates-dihedral-s2
+pear-bc maze maze 0 diag-maze-bc-dihedral-qt5-s0 --set q_thresh=-5
+pear-bc maze maze 0 diag-maze-bc-dihedral-win5-s0 --set relabel_window=5
+pear-bc maze maze 0 diag-maze-bc-dihedral-miss1-s0 --set miss_penalty=1.0
+pear-bc maze maze 0 diag-maze-bc-dihedral-hindsight-s0 --set hindsight_action=true
 RUNS
 # shellcheck disable=SC2046  # one argument per run folder
 $PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name report | sort) --out results/report
