@@ -217,4 +217,3 @@ def test_maze_primitive_actions_map_with_the_layout():
             # transposes are exact up to the fingers' 1.4 mm x/y footprint difference, which can decide
             # whether a 15-step move catches a gate's edge (1.4 cm apart here)
             np.testing.assert_allclose(p[:2], q[:2], atol=2e-2 if flip & 4 else 5e-3)
-
