@@ -348,10 +348,16 @@ class MazeEnv(PearGoalEnv):
             obs[:, 3:] = gates.reshape(len(obs), -1)
         if action is not None:
             action = np.array(action)
-            action[ft, :2] = action[ft, 1::-1]
-            action[fx, 0] *= -1
-            action[fy, 1] *= -1
+            self.map_vectors(action[:, :2], flip)
         return obs, goals, action
+
+    @staticmethod
+    def map_vectors(v: np.ndarray, flip: np.ndarray) -> None:
+        """Planar vectors (N, 2) (displacements, actions) mapped in place as ``reflect`` maps points."""
+        ft = (flip & 4).astype(bool)
+        v[ft] = v[ft][:, ::-1]
+        v[(flip & 1).astype(bool), 0] *= -1
+        v[(flip & 2).astype(bool), 1] *= -1
 
     def mapped_config(self, config: np.ndarray, flip: int) -> np.ndarray:
         """The configuration (walls, gates, start, goal) whose scene is ``reflect``'s image of ``config``'s

@@ -194,12 +194,8 @@ class PrimitiveEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if action is None:
             return obs, goals, None
         action = np.array(action)
-        fx, fy, ft = (flip & 1).astype(bool), (flip & 2).astype(bool), (flip & 4).astype(bool)
         for sl in self._args:
-            xy = action[:, sl]  # a view: the maps below write into action
-            xy[ft] = xy[ft][:, ::-1]
-            xy[fx, 0] *= -1
-            xy[fy, 1] *= -1
+            self.env.unwrapped.map_vectors(action[:, sl], flip)  # a view: mapped in place
         return obs, goals, action
 
     def decode(self, action: np.ndarray) -> tuple[Primitive, np.ndarray]:
