@@ -11,8 +11,8 @@
 # then the preset with the averaged actor (pick seeds 0-4, maze seeds 0-2) and two diagnostics with it (a ten
 # times larger high-level psi on the maze, pick PEAR-IRL at 100k); every maze run before the preset's eight-fold
 # layout augmentation (augment=dihedral) carries $PREV_AUG (its seeds: diag-maze-*-noaug-*); the last block is
-# the maze preset as it stands (seeds 0-2), the same with the gates observation, and four diagnostics (a
-# higher threshold, a 5-step window, a miss penalty, hindsight actions, 300k steps). The cpu preset
+# the maze preset as it stands (seeds 0-2), the same with the gates observation, and diagnostics (a
+# higher threshold, a 5-step window, a miss penalty, hindsight actions, 300k steps, the margin on the high level). The cpu preset
 # runs pick in bf16 (where the CPU has it) and maze in fp32; fp32/ and bf16/ hold the other precision of the same runs (the bf16
 # comparison), which the report leaves out. Demos are collected first when missing; training reads the env options from
 # the demo file. Each run's metrics.jsonl, config.json and env.json are copied to results/<run>/, and
@@ -153,6 +153,8 @@ pear-bc maze maze 0 diag-maze-bc-dihedral-miss1-s0 --set miss_penalty=1.0
 pear-bc maze maze 0 diag-maze-bc-dihedral-hindsight-s0 --set hindsight_action=true
 pear-bc maze maze 0 diag-maze-bc-300k-s0 --steps 300000
 pear-irl maze maze 0 diag-maze-irl-300k-s0 --steps 300000
+pear-bc maze maze 0 diag-maze-bc-marginhigh-s0 --set margin_level=high
+pear-irl maze maze 0 diag-maze-irl-marginhigh-s0 --set margin_level=high
 RUNS
 # shellcheck disable=SC2046  # one argument per run folder
 $PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name report | sort) --out results/report
