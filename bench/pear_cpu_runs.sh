@@ -155,6 +155,8 @@ pear-bc maze maze 0 diag-maze-bc-300k-s0 --steps 300000
 pear-irl maze maze 0 diag-maze-irl-300k-s0 --steps 300000
 pear-bc maze maze 0 diag-maze-bc-marginhigh-s0 --set margin_level=high
 pear-irl maze maze 0 diag-maze-irl-marginhigh-s0 --set margin_level=high
+pear-bc maze maze 1 diag-maze-bc-marginhigh-s1 --set margin_level=high
+pear-irl maze maze 1 diag-maze-irl-marginhigh-s1 --set margin_level=high
 RUNS
 # shellcheck disable=SC2046  # one argument per run folder
 $PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name report | sort) --out results/report
