@@ -324,10 +324,10 @@ class MazeEnv(PearGoalEnv):
         fx, fy, ft = (flip & 1).astype(bool), (flip & 2).astype(bool), (flip & 4).astype(bool)
         centre = np.array(GRID_CENTER)
 
-        def map_xy(xy: np.ndarray) -> None:  # in place, (N, 2)
-            xy[ft] = centre + (xy[ft] - centre)[:, ::-1]
-            xy[fx, 0] = 2 * centre[0] - xy[fx, 0]
-            xy[fy, 1] = 2 * centre[1] - xy[fy, 1]
+        def map_xy(xy: np.ndarray) -> None:  # points (N, 2) in place: their offsets from the centre as vectors
+            xy -= centre
+            self.map_vectors(xy, flip)
+            xy += centre
 
         map_xy(obs[:, :2])
         for g in goals:
