@@ -44,7 +44,7 @@ def use_planner(env, agent, high: bool, low: bool, reach: float) -> None:
     def plan_high(obs, goal, deterministic):
         pos = agent_obs["achieved_goal"]
         planner.reset(env, {"achieved_goal": pos, "desired_goal": goal})
-        return agent.to_unit(np.array([*along(planner.path, reach), pos[2]]))
+        return agent.to_unit(np.array([*along(planner.path, reach), pos[2]]), pos)
 
     def plan_low(obs, subgoal, deterministic):
         if planned_for[0] is None or not np.array_equal(planned_for[0], subgoal):

@@ -221,11 +221,11 @@ class _AgentBase:
     def _extra_batch(self, level: Level, batch: dict[str, torch.Tensor]) -> None:
         pass
 
-    def _set_augment(self, level: Level, to_goal: Callable | None = None, from_goal: Callable | None = None) -> None:
+    def _set_augment(self, level: Level, subgoals: bool = False) -> None:
         """``augment=reflect`` / ``dihedral``: each row of the level's batches is mapped by one of the env's
         four mirrors / eight mirrors and transposes, drawn uniformly (identity included). Actions are mapped
-        as env actions, or, given ``to_goal``/``from_goal`` (the high level's unit subgoals), as goal-space
-        points."""
+        as env actions, or with ``subgoals`` (the high level's) as goal-space points (``to_goal``), or as
+        offsets (``subgoal_range``: the difference of two mapped points, so the map's translation cancels)."""
         if self.cfg.augment == "none":
             return
         reflect = self.spec.reflect
@@ -234,11 +234,16 @@ class _AgentBase:
 
         def augment(b: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, np.ndarray]:
             flip = rng.integers(8 if self.cfg.augment == "dihedral" else 4, size=len(b["obs"]))
-            if to_goal is None:
+            r = self.cfg.subgoal_range
+            if not subgoals:
                 obs, (goal,), act = reflect(b["obs"], [b["goal"]], b["act"], flip)
+            elif r:
+                zero = np.zeros_like(b["goal"])
+                obs, (goal, tip, tail), _ = reflect(b["obs"], [b["goal"], r * b["act"], zero], None, flip)
+                act = np.clip((tip - tail) / r, -1.0, 1.0)
             else:
-                obs, (goal, sub), _ = reflect(b["obs"], [b["goal"], to_goal(b["act"])], None, flip)
-                act = from_goal(sub)
+                obs, (goal, sub), _ = reflect(b["obs"], [b["goal"], self.to_goal(b["act"])], None, flip)
+                act = self.to_unit(sub)
             nxt = reflect(b["next_obs"], [], None, flip)[0]
             return {**b, "obs": obs, "goal": goal, "next_obs": nxt, "act": np.asarray(act, np.float32)}
         level.augment = augment
@@ -325,6 +330,8 @@ class HierarchicalAgent(_AgentBase):
         g = spec.goal_dim
         if not 0.0 <= cfg.subgoal_test <= 1.0:
             raise UsageError(f"subgoal_test must be a probability, got {cfg.subgoal_test}")
+        if cfg.subgoal_range < 0 or not np.isfinite(cfg.subgoal_range):
+            raise UsageError(f"subgoal_range must be >= 0 (0 = absolute subgoals), got {cfg.subgoal_range}")
         high_sac = dataclasses.replace(sac, q_low=-float(spec.c)) if cfg.high_q_low == "c" else sac
         self.high = Level(spec.obs_dim, g, g, high_sac, cfg, max(cfg.buffer_size // spec.c, spec.horizon + 1),
                           spec.reward_fn, margin=cfg.margin and cfg.margin_level == "high", il=cfg.il_high or cfg.il,
@@ -332,7 +339,7 @@ class HierarchicalAgent(_AgentBase):
         self.low = Level(spec.obs_dim, g, spec.act_dim, sac, cfg, cfg.buffer_size, spec.reward_fn,
                          margin=cfg.margin and cfg.margin_level == "low")
         self.levels = [self.high, self.low]
-        self._set_augment(self.high, self.to_goal, self.to_unit)
+        self._set_augment(self.high, subgoals=True)
         self._set_augment(self.low)
         self.hl_roll, self.ll_roll = _Rollout(), _Rollout()
         self.dg: SubgoalData | None = None
@@ -347,11 +354,18 @@ class HierarchicalAgent(_AgentBase):
             self.low.observe_inputs(d.obs[:-1], d.ag[1:])
 
     # ---------------------------------------------------------------- subgoal space
-    def to_goal(self, u: np.ndarray) -> np.ndarray:
-        return self.spec.goal_low + (np.asarray(u) + 1.0) * 0.5 * (self.spec.goal_high - self.spec.goal_low)
+    def to_goal(self, u: np.ndarray, ag: np.ndarray | None = None) -> np.ndarray:
+        """The subgoal a high-level action u in [-1, 1]^g names: a point of the goal box, or with
+        ``subgoal_range`` r the achieved goal ``ag`` where it is proposed plus r * u (clipped to the box)."""
+        low, high, r = self.spec.goal_low, self.spec.goal_high, self.cfg.subgoal_range
+        if r:
+            return np.clip(np.asarray(ag) + r * np.asarray(u), low, high)
+        return low + (np.asarray(u) + 1.0) * 0.5 * (high - low)
 
-    def to_unit(self, g: np.ndarray) -> np.ndarray:
-        u = 2.0 * (np.asarray(g) - self.spec.goal_low) / (self.spec.goal_high - self.spec.goal_low) - 1.0
+    def to_unit(self, g: np.ndarray, ag: np.ndarray | None = None) -> np.ndarray:
+        """The high-level action that names subgoal g (proposed at achieved goal ``ag``), clipped to [-1, 1]."""
+        low, high, r = self.spec.goal_low, self.spec.goal_high, self.cfg.subgoal_range
+        u = (np.asarray(g) - np.asarray(ag)) / r if r else 2.0 * (np.asarray(g) - low) / (high - low) - 1.0
         return np.clip(u, -1.0, 1.0).astype(np.float32)
 
     # ---------------------------------------------------------------- acting
@@ -369,7 +383,7 @@ class HierarchicalAgent(_AgentBase):
                 u = self.rng.uniform(-1, 1, self.spec.goal_dim).astype(np.float32)
             else:
                 u = self.high.act(obs["observation"], obs["desired_goal"], deterministic)
-            self.subgoal_unit, self.subgoal = u, self.to_goal(u)
+            self.subgoal_unit, self.subgoal = u, self.to_goal(u, obs["achieved_goal"])
             self.testing = (not deterministic and self.cfg.subgoal_test > 0
                             and self.rng.random() < self.cfg.subgoal_test)
         if self.testing:
@@ -393,7 +407,7 @@ class HierarchicalAgent(_AgentBase):
                 # hier-neg: the high level pays when the low level missed the subgoal
                 penalty = -self.cfg.miss_penalty if self.cfg.miss_penalty and missed else 0.0
                 # HAC's hindsight action: the subgoal the low level did reach
-                act = self.to_unit(reached) if self.cfg.hindsight_action else self.subgoal_unit
+                act = self.to_unit(reached, self.hl_roll.ag[-1]) if self.cfg.hindsight_action else self.subgoal_unit
                 self.hl_roll.step(obs["desired_goal"], act, next_obs["observation"], reached, terminated, penalty)
                 self.ll_roll.flush(self.low)
 
@@ -425,15 +439,16 @@ class HierarchicalAgent(_AgentBase):
             return
         n = max(1, int(round(self.cfg.batch_size * self.cfg.expert_fraction)))
         idx = self.rng.integers(len(self.dg), size=n)
-        obs, goal, sub_e = self.dg.hl["obs"][idx], self.dg.hl["goal"][idx], self.dg.hl["subgoal"][idx]
+        hl = self.dg.hl
+        obs, ag, goal, sub_e = hl["obs"][idx], hl["ag"][idx], hl["goal"][idx], hl["subgoal"][idx]
         with torch.no_grad():
             u_pi = self.high.mean_action(self.high.inputs(obs, goal)).numpy()
             if level is self.low:
-                x_down, x_up = self.low.inputs(obs, self.to_goal(u_pi)), self.low.inputs(obs, sub_e)
+                x_down, x_up = self.low.inputs(obs, self.to_goal(u_pi, ag)), self.low.inputs(obs, sub_e)
                 a_down, a_up = self.low.mean_action(x_down), self.low.mean_action(x_up)
             else:
                 x_down = x_up = self.high.inputs(obs, goal)
-                a_down, a_up = torch.from_numpy(u_pi), torch.from_numpy(self.to_unit(sub_e))
+                a_down, a_up = torch.from_numpy(u_pi), torch.from_numpy(self.to_unit(sub_e, ag))
         batch.update(margin_x_down=x_down, margin_a_down=a_down, margin_x_up=x_up, margin_a_up=a_up)
 
     def subgoal_scorer(self) -> ManyScore:
@@ -515,7 +530,8 @@ class HierarchicalAgent(_AgentBase):
     def set_subgoal_data(self, dg: SubgoalData) -> None:
         self.dg = dg
         hl, ll = dg.hl, dg.ll
-        self.high.expert = TransitionSet(hl["obs"], hl["goal"], self.to_unit(hl["subgoal"]), hl["next_obs"], hl["r"])
+        self.high.expert = TransitionSet(hl["obs"], hl["goal"], self.to_unit(hl["subgoal"], hl["ag"]), hl["next_obs"],
+                                         hl["r"])
         self.low.expert = TransitionSet(ll["obs"], ll["goal"], ll["act"], ll["next_obs"], ll["r"])
 
     def state_dict(self) -> dict[str, Any]:

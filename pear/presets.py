@@ -78,6 +78,9 @@ class TrainConfig:
     augment: str = _f("none", "training-row augmentation: none, reflect (each batch row mirrored by one of the "
                       "env's reflections, maze: four mirror images of every layout) or dihedral (mirrors and "
                       "transposes, maze: eight images); needs env.reflect")
+    subgoal_range: float = _f(0.0, "high-level action space: 0 = a point of the goal box (the paper); r > 0 = an offset "
+                              "of at most r per axis from the achieved goal where the subgoal is proposed (HIRO's "
+                              "relative subgoals), clipped to the goal box")
     random_eps: float = _f(0.0, "probability of a uniformly random action / subgoal while training")
     # --- imitation
     il: str = _f("irl", "imitation term at both levels: none, bc, irl")

@@ -158,10 +158,12 @@ def build_subgoal_data(demos: Sequence[DemoArrays], subgoals: Sequence[Sequence[
     """Rows of D_g from chosen subgoal indices, vectorised per demo.
 
     For a segment init -> sub, every state s_j (init <= j < sub) gives a high-level row
-    (s_j, g, ag(s_sub), next state s_sub, reward r(ag(s_sub), g)) and a low-level expert row
+    (s_j, g, ag(s_sub), next state s_sub, reward r(ag(s_sub), g); also ag(s_j), which relative subgoals are
+    offsets from) and a low-level expert row
     (s_j, ag(s_sub), a_j, s_{j+1}, reward r(ag(s_{j+1}), ag(s_sub))).
     """
-    hl: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "goal", "subgoal", "next_obs", "next_ag", "r", "seg")}
+    hl: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "ag", "goal", "subgoal", "next_obs", "next_ag", "r",
+                                                     "seg")}
     ll: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "goal", "act", "next_obs", "r")}
     kept = []
     for d, subs in zip(demos, subgoals):
@@ -170,7 +172,8 @@ def build_subgoal_data(demos: Sequence[DemoArrays], subgoals: Sequence[Sequence[
         # for every state j < N, the index of the subgoal of its segment: the first subgoal > j
         sub_of = subs[np.searchsorted(subs, np.arange(n), side="right")]
         sub_ag = d.ag[sub_of]
-        hl["obs"].append(d.obs[:n]); hl["goal"].append(d.goal[:n]); hl["subgoal"].append(sub_ag)
+        hl["obs"].append(d.obs[:n]); hl["ag"].append(d.ag[:n]); hl["goal"].append(d.goal[:n])
+        hl["subgoal"].append(sub_ag)
         hl["next_obs"].append(d.obs[sub_of]); hl["next_ag"].append(d.ag[sub_of])
         hl["r"].append(reward_fn(d.ag[sub_of], d.goal[:n])); hl["seg"].append(sub_of)
         ll["obs"].append(d.obs[:n]); ll["goal"].append(sub_ag); ll["act"].append(d.actions)

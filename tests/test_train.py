@@ -296,6 +296,40 @@ def test_augment_reflect_mirrors_maze_rows_and_needs_an_env_that_can(demos, tmp_
     assert not np.allclose(agent.to_goal(out["act"])[moved], agent.to_goal(raw["act"])[moved])
 
 
+def test_relative_subgoals_are_offsets_from_the_achieved_goal(demos, tmp_path):
+    """subgoal_range r: a proposal is the achieved goal + r * u (clipped to the goal box), D_g's expert actions
+    are the expert subgoals' offsets / r, and augmentation maps them as the difference of two mapped points."""
+    from pear.collect import collect
+    from pear.errors import UsageError
+
+    with pytest.raises(UsageError, match="subgoal_range"):
+        Trainer(_cfg("pear-bc", demos, subgoal_range=-0.1), tmp_path / "neg")
+    path = tmp_path / "maze.h5"
+    collect("maze", 2, path)
+    r = 0.15
+    over = {**SMALL, "demos": str(path), "steps": 450, "eval_every": 450, "repopulate_every": 450,
+            "augment": "dihedral", "subgoal_range": r, "margin_level": "high"}
+    trainer = Trainer(resolve("pear-bc", "maze", "cpu", over), tmp_path / "maze")
+    rows = trainer.run()
+    assert np.isfinite(rows[-1]["high/bc"]) and np.isfinite(rows[-1]["high/margin_gap"])
+    agent, env = trainer.agent, trainer.eval_env
+    lo, hi = agent.spec.goal_low, agent.spec.goal_high
+    obs, _ = env.reset(seed=3)
+    agent.reset(obs)
+    agent.act(obs, deterministic=True)
+    np.testing.assert_allclose(agent.subgoal, np.clip(obs["achieved_goal"] + r * agent.subgoal_unit, lo, hi))
+    hl = agent.dg.hl
+    np.testing.assert_allclose(agent.high.expert.data["act"], np.clip((hl["subgoal"] - hl["ag"]) / r, -1, 1), atol=1e-6)
+    # mapped rows: the offset of the mapped expert subgoal from the mapped achieved goal (points about the centre)
+    b = {"obs": hl["obs"], "goal": hl["goal"], "act": agent.high.expert.data["act"], "next_obs": hl["next_obs"]}
+    out = agent.high.augment(b, np.random.default_rng(6))
+    flip = np.random.default_rng(6).integers(8, size=len(hl["obs"]))
+    _, (sub, ag), _ = env.reflect(hl["obs"], [hl["subgoal"], hl["ag"]], None, flip)
+    np.testing.assert_allclose(out["act"], np.clip((sub - ag) / r, -1, 1), atol=1e-5)
+    moved = (flip > 0) & (np.abs(b["act"][:, :2]).max(1) > 0.1)
+    assert moved.sum() > 10 and not np.allclose(out["act"][moved], b["act"][moved])
+
+
 def test_fresh_training_configurations(demos, tmp_path):
     """train_configs=fresh: maze training episodes run on new layouts (the env's last reset was an explicit
     configuration), the same seed gives the same metrics; an env that cannot draw them is a usage error."""
