@@ -31,7 +31,10 @@ wall grid (121, 1 = wall). Grid convention: ``wall_grid()[i, j]`` is cell column
 grip-site xyz + the world xy of the four gate cells (left and right gate of the horizontal wall, lower
 and upper gate of the vertical wall), which also fix both walls: the same layout as a few smooth
 coordinates instead of 121 bits, for studying how far held-out layouts are a representation problem
-(results/README.md). Achieved goal: grip-site xyz.
+(results/README.md). ``obs_mode="ego"`` (292): grip-site xyz + the same wall grid seen from the gripper's
+cell, a (2 EGO + 1)^2 = 17 x 17 window centred on it (cells outside the grid read as wall), flattened in
+the grid's order: every inner cell is in view from every inner cell, so it holds what the grid holds,
+but a gate beside the gripper is the same input wherever the gripper stands. Achieved goal: grip-site xyz.
 """
 
 from __future__ import annotations
@@ -60,7 +63,9 @@ DOWN_QUAT = (0.7071067811865476, 0.0, 0.7071067811865476, 0.0)
 #: physics steps that bring the arm from its home pose to rest over a start cell
 SETTLE_STEPS = 600
 GOAL_MODES = ("random", "fixed")
-OBS_MODES = ("grid", "gates")
+OBS_MODES = ("grid", "gates", "ego")
+#: obs_mode="ego": the window reaches EGO cells each way (inner cells 1..W-2 are at most W-3 apart)
+EGO = W - 3
 
 # configuration vector layout
 _CFG_FIELDS = ("wall_col", "wall_row", "gate_left_i", "gate_right_i", "gate_low_j", "gate_high_j",
@@ -111,7 +116,8 @@ class MazeEnv(PearGoalEnv):
 
     def __init__(self, goal_mode: str = "random", render_mode: str | None = None,
                  width: int = 480, height: int = 480, obs_mode: str = "grid") -> None:
-        """``goal_mode``: random or fixed start/goal cells; ``obs_mode``: grid (124-d) or gates (11-d)."""
+        """``goal_mode``: random or fixed start/goal cells; ``obs_mode``: grid (124-d), gates (11-d) or ego
+        (292-d)."""
         if goal_mode not in GOAL_MODES:
             raise UsageError(f"goal_mode must be one of {GOAL_MODES}, got {goal_mode!r}")
         if obs_mode not in OBS_MODES:
@@ -156,7 +162,8 @@ class MazeEnv(PearGoalEnv):
         self.goal_height = TABLE_TOP + GRIP_HEIGHT
         self._mocap_z = self.goal_height - site_offset[2]
         self._grid = np.zeros((W, H), dtype=bool)
-        self._obs_buf = np.zeros(3 + (W * H if self.obs_mode == "grid" else 8))
+        self._obs_buf = np.zeros(3 + {"grid": W * H, "gates": 8, "ego": (2 * EGO + 1) ** 2}[self.obs_mode])
+        self._padded = np.ones((W + 2 * EGO, H + 2 * EGO))  # obs_mode="ego": the grid inside a wall margin
         self._set_blocks(self._grid, model)
         self._start_cache: dict[tuple[int, int], np.ndarray] = {}
         self._home_qpos = self._settle(model, data, np.zeros(model.nq), self.cell_center(W // 2, H // 2), 3 * SETTLE_STEPS)
@@ -241,6 +248,8 @@ class MazeEnv(PearGoalEnv):
         self._set_blocks(self.layout_grid(cfg), self.model)
         if self.obs_mode == "grid":
             self._obs_buf[3:] = self._grid.ravel()
+        elif self.obs_mode == "ego":
+            self._padded[EGO:EGO + W, EGO:EGO + H] = self._grid
         else:
             wc, wr, gl, gr, gd, gu = cfg[:6]
             self._obs_buf[3:] = np.concatenate([self.cell_center(i, j)[:2] for i, j in
@@ -269,6 +278,9 @@ class MazeEnv(PearGoalEnv):
 
     def _observation(self) -> np.ndarray:
         self._obs_buf[:3] = self.data.site_xpos[self._grip_id]
+        if self.obs_mode == "ego":
+            i, j = np.clip(self.cell_of(self._obs_buf[:2]), 0, [W - 1, H - 1])
+            self._obs_buf[3:] = self._padded[i:i + 2 * EGO + 1, j:j + 2 * EGO + 1].ravel()
         return self._obs_buf
 
     def _achieved_goal(self) -> np.ndarray:
@@ -332,8 +344,9 @@ class MazeEnv(PearGoalEnv):
         map_xy(obs[:, :2])
         for g in goals:
             map_xy(g[:, :2])
-        if self.obs_mode == "grid":
-            grid = obs[:, 3:].reshape(-1, W, H)
+        if self.obs_mode in ("grid", "ego"):  # the ego window is centred on the gripper's (mapped) cell
+            n = W if self.obs_mode == "grid" else 2 * EGO + 1
+            grid = obs[:, 3:].reshape(-1, n, n)
             grid[ft] = grid[ft].transpose(0, 2, 1)
             grid[fx] = grid[fx, ::-1, :]
             grid[fy] = grid[fy, :, ::-1]

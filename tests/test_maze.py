@@ -260,13 +260,38 @@ def test_gates_observation_gives_the_layout_as_gate_coordinates():
         MazeEnv(obs_mode="nope")
 
 
+def test_ego_observation_is_the_wall_grid_seen_from_the_gripper_cell():
+    """obs_mode="ego": the 17 x 17 window of the wall grid centred on the gripper's cell (walls outside the
+    grid), recomputed as the gripper moves; every inner cell is in view."""
+    from pear.envs.maze import EGO
+
+    env = MazeEnv(obs_mode="ego")
+    obs, _ = env.reset(options={"split": "test", "index": 3})
+    n = 2 * EGO + 1
+    assert obs["observation"].shape == (3 + n * n,) == env.observation_space["observation"].shape
+    grid = MazeEnv.layout_grid(env.config_vector)
+    cells = set()
+    for _ in range(4):
+        ego = obs["observation"][3:].reshape(n, n)
+        ci, cj = env.cell_of(obs["achieved_goal"][:2])
+        cells.add((ci, cj))
+        for a in range(n):
+            for b in range(n):
+                i, j = ci + a - EGO, cj + b - EGO
+                assert ego[a, b] == (grid[i, j] if 0 <= i < W and 0 <= j < H else 1.0)
+        assert abs(ci - 1) <= EGO and abs(ci - (W - 2)) <= EGO and abs(cj - 1) <= EGO and abs(cj - (H - 2)) <= EGO
+        for _ in range(6):
+            obs = env.step(np.array([0.8, 0.6, 0.0, 0.0]))[0]
+    assert len(cells) > 1
+
+
 def _start_on(env: MazeEnv, cfg: np.ndarray) -> dict:
     obs, info = env.reset(options={"config": cfg})
     assert info["split"] == "custom"
     return obs
 
 
-@pytest.mark.parametrize("obs_mode", ["grid", "gates"])
+@pytest.mark.parametrize("obs_mode", ["grid", "gates", "ego"])
 def test_reflect_gives_the_mirrored_layouts_observation_and_motion(obs_mode):
     """reflect() of a row equals the row of the mirrored (and, with bit 2, transposed) layout, and mapped
     actions move the gripper to the mapped place (so augment=reflect/dihedral trains on transitions the env
