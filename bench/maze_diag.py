@@ -9,9 +9,14 @@ next to the start's (one gate to pass) or diagonal to it (two gates). ``--high p
 level by the expert's RRT planner (the subgoal is the point ``--reach`` metres along a path planned from
 where the gripper stands): success then measures the trained low level alone. ``--low planner`` replaces
 the low level instead (the expert's go-to controller along a path planned to each proposed subgoal):
-success then measures the trained high level alone. Usage:
+success then measures the trained high level alone. For failed episodes it also reports whether they
+deadlocked: from which high-level step on the gripper stays within 1 cm of where it ends, whether it
+ends against a wall (footprint within 5 mm of one) and whether the straight line to its last subgoal
+crosses a wall. ``--stochastic high`` / ``low`` lets that level act with its sampled (online) actor, the
+other one staying deterministic: whether noise alone gets the pair out of such deadlocks. Usage:
 
     python bench/maze_diag.py runs/pear-bc-maze-s0 --episodes 20 [--high planner --reach 0.3] [--low planner]
+                              [--stochastic high|low]
 """
 
 from __future__ import annotations
@@ -65,6 +70,12 @@ def use_planner(env, agent, high: bool, low: bool, reach: float) -> None:
         agent.low.act = plan_low
 
 
+def sample_level(level) -> None:
+    """This level acts with its sampled actor even where the agent asks for the deterministic one."""
+    act = level.act
+    level.act = lambda obs, goal, deterministic: act(obs, goal, False)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("run", help="run folder of a hierarchical maze run")
@@ -72,13 +83,18 @@ def main() -> None:
     p.add_argument("--high", choices=("policy", "planner"), default="policy", help="who proposes the subgoals")
     p.add_argument("--low", choices=("policy", "planner"), default="policy", help="who reaches them")
     p.add_argument("--reach", type=float, default=0.3, help="--high planner: subgoal distance along the path (m)")
+    p.add_argument("--stochastic", choices=("none", "high", "low"), default="none",
+                   help="this trained level samples its actions (the other stays deterministic)")
     args = p.parse_args()
     torch.set_num_threads(1)
+    torch.manual_seed(0)
     trainer, cfg = load_run(args.run)
     env, agent = trainer.eval_env, trainer.agent
     if cfg.env != "maze" or not hasattr(agent, "history"):
         raise SystemExit(f"{args.run}: needs a hierarchical maze run")
     use_planner(env, agent, args.high == "planner", args.low == "planner", args.reach)
+    if args.stochastic != "none":
+        sample_level(getattr(agent, args.stochastic))
 
     def room(cell: tuple[int, int]) -> tuple[int, int]:
         layout = env.layout()
@@ -86,6 +102,7 @@ def main() -> None:
 
     for split in ("train", "test"):
         succ, reach, in_wall, goal_room, diagonal, hop, last_sub = [], [], [], [], [], [], []
+        stuck_from, at_wall, blocked = [], [], []
         for index in range(args.episodes):
             ok, _, _ = rollout(env, agent, split, index, deterministic=True, learn=False)
             sub, got = map(np.asarray, zip(*agent.history))
@@ -99,6 +116,10 @@ def main() -> None:
             if not ok:
                 goal_room.append(room(env.cell_of(got[-1][:2])) == room(env.layout()["goal"]))
                 last_sub.append(float(np.linalg.norm(sub[-1, :2] - env.cell_center(*env.layout()["goal"])[:2])))
+                moving = np.nonzero(np.linalg.norm(got[:, :2] - got[-1, :2], axis=1) > 0.01)[0]
+                stuck_from.append(int(moving[-1]) + 1 if len(moving) else 0)
+                at_wall.append(not env.is_free(got[-1, :2], 0.005))
+                blocked.append(not env.is_free(np.linspace(got[-1, :2], sub[-1, :2], 50)).all())
         print(f"{split}: success {np.mean(succ):.2f}, subgoal reached {np.mean(reach):.2f}, "
               f"subgoals in walls {np.mean(in_wall):.2f}, subgoal distance median {np.median(hop):.3f} m "
               f"(p90 {np.quantile(hop, 0.9):.3f}), failures ending in the goal's room "
@@ -106,6 +127,10 @@ def main() -> None:
               f"{np.median(last_sub) if last_sub else np.nan:.3f} m); success next room "
               f"{np.mean([o for o, d in zip(succ, diagonal) if not d] or [np.nan]):.2f} ({diagonal.count(False)}), "
               f"diagonal room {np.mean([o for o, d in zip(succ, diagonal) if d] or [np.nan]):.2f} ({sum(diagonal)})")
+        if stuck_from:
+            print(f"  failures: still (within 1 cm of the end) from high-level step {np.median(stuck_from):.0f} "
+                  f"(median, of {len(agent.history)}), against a wall {sum(at_wall)} of {len(at_wall)}, straight "
+                  f"line to the last subgoal through a wall {sum(blocked)} of {len(blocked)}")
 
 
 if __name__ == "__main__":

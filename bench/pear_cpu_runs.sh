@@ -12,7 +12,8 @@
 # times larger high-level psi on the maze, pick PEAR-IRL at 100k); every maze run before the preset's eight-fold
 # layout augmentation (augment=dihedral) carries $PREV_AUG (its seeds: diag-maze-*-noaug-*); the last block is
 # the maze preset as it stands (seeds 0-2), the same with the gates observation, and diagnostics (a
-# higher threshold, a 5-step window, a miss penalty, hindsight actions, 300k steps, the margin on the high level). The cpu preset
+# higher threshold, a 5-step window, a miss penalty, hindsight actions, 300k steps, the margin on the high level,
+# relative subgoals), then the maze with the wall grid seen from the gripper (obs_mode=ego). The cpu preset
 # runs pick in bf16 (where the CPU has it) and maze in fp32; fp32/ and bf16/ hold the other precision of the same runs (the bf16
 # comparison), which the report leaves out. Demos are collected first when missing; training reads the env options from
 # the demo file. Each run's metrics.jsonl, config.json and env.json are copied to results/<run>/, and
@@ -29,6 +30,7 @@ collect pick pick
 collect maze maze
 collect maze_fixed maze --set goal_mode=fixed
 collect maze_gates maze --set obs_mode=gates
+collect maze_ego maze --set obs_mode=ego
 # the GAIL settings of pick PEAR-IRL before the cpu preset's CPU_ENV_IL (results/README.md, "PEAR-IRL on pick")
 PREV_GAIL="--set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125"
 # the runs made before the cpu preset's averaged evaluation actor (actor_avg 0.001, results/README.md)
@@ -157,6 +159,10 @@ pear-bc maze maze 0 diag-maze-bc-marginhigh-s0 --set margin_level=high
 pear-irl maze maze 0 diag-maze-irl-marginhigh-s0 --set margin_level=high
 pear-bc maze maze 1 diag-maze-bc-marginhigh-s1 --set margin_level=high
 pear-irl maze maze 1 diag-maze-irl-marginhigh-s1 --set margin_level=high
+pear-bc maze maze 0 diag-maze-bc-rel15-s0 --set subgoal_range=0.15
+pear-irl maze maze 0 diag-maze-irl-rel15-s0 --set subgoal_range=0.15
+pear-bc maze maze_ego 0 pear-bc-maze-ego-s0
+pear-irl maze maze_ego 0 pear-irl-maze-ego-s0
 RUNS
 # shellcheck disable=SC2046  # one argument per run folder
 $PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name report | sort) --out results/report
