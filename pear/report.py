@@ -159,7 +159,7 @@ def aligned(members: list[Run], key: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def plot_curves(runs: list[Run], out_dir: Path, key: str = "test_success", ylabel: str = "test success rate") -> list[Path]:
-    """One figure per env: mean line and min-max band over seeds, one colour per algorithm."""
+    """One figure per env: mean line and min-max band over seeds, one colour and line style per algorithm."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -172,11 +172,13 @@ def plot_curves(runs: list[Run], out_dir: Path, key: str = "test_success", ylabe
     written = []
     for env, algos in by_env.items():
         fig, ax = plt.subplots(figsize=(5, 3.4))
-        for algo, members in algos:
+        for i, (algo, members) in enumerate(algos):
             steps, vals = aligned(members, key)
             if not len(steps):
                 continue
-            line, = ax.plot(steps, vals.mean(0), label=f"{algo} (n={len(members)})")
+            # ten colours, then the next line style: ablation figures hold 25+ variants
+            style = ("-", "--", ":", "-.")[(i // 10) % 4]
+            line, = ax.plot(steps, vals.mean(0), color=f"C{i % 10}", linestyle=style, label=f"{algo} (n={len(members)})")
             ax.fill_between(steps, vals.min(0), vals.max(0), color=line.get_color(), alpha=0.2)
         ax.set_xlabel("env steps")
         ax.set_ylabel(ylabel)
