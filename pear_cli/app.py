@@ -55,26 +55,40 @@ for _name in COMMAND_MODULES:
     importlib.import_module(_name).register(app)
 
 
+#: set by the SIGTERM handler: a signal that lands inside an import can surface as an ImportError or as a
+#: silent exit code instead of a KeyboardInterrupt, and still has to end as "interrupted"
+_terminated = False
+
+
 def _sigterm(signum: int, frame: object) -> None:
+    global _terminated
+    _terminated = True
     raise KeyboardInterrupt
+
+
+def _fail(message: str, code: int) -> int:
+    sys.stderr.write(f"error: {message}\n")
+    return code
 
 
 def run(argv: list[str]) -> int:
     """Run the CLI on ``argv`` and return the exit code; errors become one line on stderr."""
     try:
         result = app(args=argv, prog_name="pear", standalone_mode=False)
-        return result if isinstance(result, int) else 0
+        code = result if isinstance(result, int) else 0
     except Exit as exc:
-        return exc.exit_code
+        code = exc.exit_code
     except TyperException as exc:  # bad options, missing arguments: usage errors
-        sys.stderr.write(f"error: {exc.format_message()} (see `pear {' '.join(argv[:1])} --help`)\n")
-        return 2
+        return _fail(f"{exc.format_message()} (see `pear {' '.join(argv[:1])} --help`)", 2)
     except (Abort, KeyboardInterrupt):
-        sys.stderr.write("error: interrupted\n")
-        return Interrupted.exit_code
+        return _fail("interrupted", Interrupted.exit_code)
     except PearError as exc:
-        sys.stderr.write(f"error: {exc}\n")
-        return exc.exit_code
+        return _fail(str(exc), exc.exit_code)
+    except Exception:
+        if not _terminated:
+            raise
+        return _fail("interrupted", Interrupted.exit_code)
+    return _fail("interrupted", Interrupted.exit_code) if _terminated else code
 
 
 def main() -> None:

@@ -85,15 +85,18 @@ def test_kill_9_keeps_completed_episodes_and_resume_fills_without_gaps(tmp_path)
     assert validate(killed).info.complete
 
 
-def test_sigterm_is_an_interruption_with_exit_130(tmp_path):
+@pytest.mark.parametrize("delay", [1.5, 2.5])
+def test_sigterm_is_an_interruption_with_exit_130(tmp_path, delay):
+    """A SIGTERM while the command still imports (a signal inside an import can surface as an ImportError
+    or a bare exit code) or while it collects ends the same way: exit 130, one line on stderr."""
     out = tmp_path / "t.h5"
     proc = subprocess.Popen(_collect_cmd(out, 50), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(2.5)
+    time.sleep(delay)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130
     assert err.strip().splitlines()[-1].startswith("error: interrupted")
-    assert validate(out).ok
+    assert not out.exists() or validate(out).ok  # before the first episode there is no file yet
 
 
 def test_cli_collect_json_and_refuses_to_clobber(tmp_path, capsys):
