@@ -165,8 +165,6 @@ pear-bc maze maze_ego 0 pear-bc-maze-ego-s0
 pear-irl maze maze_ego 0 pear-irl-maze-ego-s0
 pear-bc maze maze_ego 1 pear-bc-maze-ego-s1
 pear-irl maze maze_ego 1 pear-irl-maze-ego-s1
-pear-bc maze maze_ego 2 pear-bc-maze-ego-s2
-pear-irl maze maze_ego 2 pear-irl-maze-ego-s2
 RUNS
 # shellcheck disable=SC2046  # one argument per run folder
 $PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name report | sort) --out results/report
