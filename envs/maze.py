@@ -66,6 +66,7 @@ GOAL_MODES = ("random", "fixed")
 OBS_MODES = ("grid", "gates", "ego")
 #: obs_mode="ego": the window reaches EGO cells each way (inner cells 1..W-2 are at most W-3 apart)
 EGO = W - 3
+EGO_SIDE = 2 * EGO + 1
 
 # configuration vector layout
 _CFG_FIELDS = ("wall_col", "wall_row", "gate_left_i", "gate_right_i", "gate_low_j", "gate_high_j",
@@ -162,7 +163,7 @@ class MazeEnv(PearGoalEnv):
         self.goal_height = TABLE_TOP + GRIP_HEIGHT
         self._mocap_z = self.goal_height - site_offset[2]
         self._grid = np.zeros((W, H), dtype=bool)
-        self._obs_buf = np.zeros(3 + {"grid": W * H, "gates": 8, "ego": (2 * EGO + 1) ** 2}[self.obs_mode])
+        self._obs_buf = np.zeros(3 + {"grid": W * H, "gates": 8, "ego": EGO_SIDE ** 2}[self.obs_mode])
         self._padded = np.ones((W + 2 * EGO, H + 2 * EGO))  # obs_mode="ego": the grid inside a wall margin
         self._set_blocks(self._grid, model)
         self._start_cache: dict[tuple[int, int], np.ndarray] = {}
@@ -280,7 +281,7 @@ class MazeEnv(PearGoalEnv):
         self._obs_buf[:3] = self.data.site_xpos[self._grip_id]
         if self.obs_mode == "ego":
             i, j = np.clip(self.cell_of(self._obs_buf[:2]), 0, [W - 1, H - 1])
-            self._obs_buf[3:] = self._padded[i:i + 2 * EGO + 1, j:j + 2 * EGO + 1].ravel()
+            self._obs_buf[3:] = self._padded[i:i + EGO_SIDE, j:j + EGO_SIDE].ravel()
         return self._obs_buf
 
     def _achieved_goal(self) -> np.ndarray:
@@ -345,7 +346,7 @@ class MazeEnv(PearGoalEnv):
         for g in goals:
             map_xy(g[:, :2])
         if self.obs_mode in ("grid", "ego"):  # the ego window is centred on the gripper's (mapped) cell
-            n = W if self.obs_mode == "grid" else 2 * EGO + 1
+            n = W if self.obs_mode == "grid" else EGO_SIDE
             grid = obs[:, 3:].reshape(-1, n, n)
             grid[ft] = grid[ft].transpose(0, 2, 1)
             grid[fx] = grid[fx, ::-1, :]
