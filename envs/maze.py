@@ -100,6 +100,10 @@ _LOCKED_JOINTS = ("robot0:slide0", "robot0:slide1", "robot0:slide2", "robot0:tor
                   "robot0:r_gripper_finger_joint", "robot0:l_gripper_finger_joint")
 
 
+#: the only robot geoms that collide
+_FINGERS = ("robot0:r_gripper_finger_link", "robot0:l_gripper_finger_link")
+
+
 class MazeEnv(PearGoalEnv):
     """Four-room maze navigation with the Fetch gripper fixed at table height."""
 
@@ -132,6 +136,13 @@ class MazeEnv(PearGoalEnv):
         spec = mujoco.MjSpec.from_string(_scene_xml())
         for name in _LOCKED_JOINTS:
             spec.delete(spec.joint(name))
+        # Only the fingers meet the walls. With the base, torso and head joints gone those links are welded to
+        # the world, and MuJoCo's parent filter never applies to the world: the moving arm's meshes would be
+        # tested against theirs (and the table's) every substep, never touching, for half of mj_step's time.
+        for body in spec.bodies:
+            if body.name.startswith("robot0:") and body.name not in _FINGERS:
+                for geom in body.geoms:
+                    geom.contype = geom.conaffinity = 0
         # the positions the Fetch envs give these joints at reset, now fixed
         spec.body("robot0:base_link").pos = [0.2869 + 0.405, 0.2641 + 0.48, 0.0]
         spec.body("robot0:torso_lift_link").pos = [-0.0869, 0.0, 0.3774 + 0.0386]
@@ -186,7 +197,7 @@ class MazeEnv(PearGoalEnv):
         mujoco.mj_forward(model, data)
         grip = data.site_xpos[self._grip_id]
         ext = np.zeros(2)
-        for name in ("robot0:r_gripper_finger_link", "robot0:l_gripper_finger_link"):
+        for name in _FINGERS:
             g = model.geom(name).id
             half = np.abs(data.geom_xmat[g].reshape(3, 3)) @ model.geom_size[g]
             ext = np.maximum(ext, np.abs(data.geom_xpos[g][:2] - grip[:2]) + half[:2])

@@ -140,6 +140,15 @@ def test_gripper_cannot_pass_through_a_wall(env, axis):
     assert front[-1] > face - 0.004  # and it did get there
 
 
+def test_only_the_fingers_of_the_robot_collide(env):
+    """The arm's other links never reach the walls; left colliding, MuJoCo would test their meshes against
+    the base, torso and head (welded to the world, so no parent filter applies) every substep."""
+    m = env.model
+    robot = [g for g in range(m.ngeom) if m.body(m.geom_bodyid[g]).name.startswith("robot0:")]
+    colliding = {m.body(m.geom_bodyid[g]).name for g in robot if m.geom_contype[g] or m.geom_conaffinity[g]}
+    assert colliding == {"robot0:r_gripper_finger_link", "robot0:l_gripper_finger_link"}
+
+
 def test_gripper_passes_a_gate_and_stops_at_the_border(env):
     def fits(wc, wr, gates, start, goal):
         return start[0] < wc and start[1] in (gates[2], gates[3])
