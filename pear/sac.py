@@ -117,14 +117,29 @@ class TwinQ(nn.Module):
             self.biases.append(nn.Parameter(b))
         self.n = n
 
-    def forward(self, x: torch.Tensor, a: torch.Tensor, params: Sequence[torch.Tensor] | None = None) -> torch.Tensor:
-        """Q values (n, B); ``params`` (weights then biases) replaces the module's own, e.g. detached."""
-        ws = params[: len(self.weights)] if params is not None else list(self.weights)
-        bs = params[len(self.weights):] if params is not None else list(self.biases)
+    def forward(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """Q values (n, B) of the inputs [x, a]."""
+        return self._rest(self._first(x, a), list(self.weights), list(self.biases))
+
+    def forward_pair(self, x: torch.Tensor, a: torch.Tensor, pi: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Q values (n, B) at [x, a] and, with the weights detached (a gradient to ``pi`` only), at [x, pi]:
+        SAC's critic and actor losses on the same states. The first layer at [x, pi] is the one at [x, a]
+        plus the action columns' product with pi - a, so its product with x, most of the input, is computed
+        once, and the actor loss's backward computes no input gradient for it."""
+        ws, bs = list(self.weights), list(self.biases)
+        h = self._first(x, a)
+        k = ws[0].shape[1] - a.shape[-1]
+        h_pi = torch.baddbmm(h.detach(), (pi - a).expand(self.n, *pi.shape), ws[0][:, k:].detach())
+        return self._rest(h, ws, bs), self._rest(h_pi, [w.detach() for w in ws], [b.detach() for b in bs])
+
+    def _first(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """The first layer's pre-activation (n, B, H): the input broadcast over heads, one baddbmm with the
+        bias fused and a contiguous result (side-by-side weights and a transpose cost a (n, B, H) copy)."""
         h = torch.cat([x, a], dim=-1)
-        # the input broadcast over heads: every layer is one baddbmm with its bias fused and a contiguous
-        # (n, B, out) result (side-by-side weights and a transpose cost a (n, B, H) copy per call)
-        h = torch.baddbmm(bs[0], h.expand(self.n, *h.shape), ws[0])
+        return torch.baddbmm(self.biases[0], h.expand(self.n, *h.shape), self.weights[0])
+
+    def _rest(self, h: torch.Tensor, ws: Sequence[torch.Tensor], bs: Sequence[torch.Tensor]) -> torch.Tensor:
+        """The layers after the first, from its pre-activation ``h`` (changed in place)."""
         for w, b in zip(ws[1:], bs[1:]):
             h = torch.baddbmm(b, h.relu_(), w)  # in place: the add/baddbmm backward needs no output
         return h.squeeze(-1).float()
@@ -141,9 +156,6 @@ class TwinQ(nn.Module):
         for w, b in zip(ws[1:], bs[1:]):
             h = torch.baddbmm(b, h.relu_(), w)
         return h.squeeze(-1).float()
-
-    def detached_params(self) -> list[torch.Tensor]:
-        return [p.detach() for p in self.weights] + [p.detach() for p in self.biases]
 
 
 @dataclass
@@ -235,10 +247,10 @@ class SAC(nn.Module):
     def update(self, batch: dict[str, torch.Tensor], terms: Sequence[LossTerm] = ()) -> dict[str, float]:
         """One gradient step of critics, actor, temperature and every extra term, from one backward."""
         with self._autocast():
-            q = self.critic(batch["x"], batch["a"])
-            loss_q = self.critic_loss(batch, q)
             pi, logp, pi_mean = self.actor(batch["x"])
-            q_pi = self.critic(batch["x"], pi, self.critic.detached_params()).min(0).values
+            q, q_pi = self.critic.forward_pair(batch["x"], batch["a"], pi)
+            q_pi = q_pi.min(0).values
+            loss_q = self.critic_loss(batch, q)
             loss_pi = self.actor_loss(logp, q_pi, pi)
             total = loss_q + loss_pi
             logs = {"loss_q": loss_q.item(), "loss_pi": loss_pi.item(), "q": q.detach().mean().item()}

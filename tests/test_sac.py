@@ -45,12 +45,14 @@ def test_fused_twin_critics_equal_two_separate_mlps():
             if i < len(q.weights) - 1:
                 h = torch.relu(h)
         assert torch.allclose(out[k], h.squeeze(-1), atol=1e-5)
-    # detached parameters give the same values and no weight gradients
-    a = a.requires_grad_()
-    out2 = q(x, a, q.detached_params())
-    assert torch.allclose(out, out2)
-    out2.sum().backward()
-    assert a.grad is not None and all(p.grad is None for p in q.parameters())
+    # the pair: the same values at [x, a]; at [x, pi] a gradient to pi and none to the weights
+    pi = torch.randn(10, 2, requires_grad=True)
+    q_a, q_pi = q.forward_pair(x, a, pi)
+    assert torch.allclose(out, q_a, atol=1e-6) and torch.allclose(q(x, pi), q_pi, atol=1e-6)
+    q_pi.sum().backward()
+    assert pi.grad is not None and all(p.grad is None for p in q.parameters())
+    q_a.sum().backward()
+    assert all(p.grad is not None for p in q.parameters())
 
 
 def _batch(n=128, obs=4, act=2, r=-1.0, mask=0.0):
