@@ -165,6 +165,9 @@ pear-bc maze maze_ego 0 pear-bc-maze-ego-s0
 pear-irl maze maze_ego 0 pear-irl-maze-ego-s0
 pear-bc maze maze_ego 1 pear-bc-maze-ego-s1
 pear-irl maze maze_ego 1 pear-irl-maze-ego-s1
+pear-bc maze maze_ego 2 pear-bc-maze-ego-s2
+pear-bc maze maze_ego 0 diag-maze-bc-ego-upe10-s0 --set updates_per_episode=10
+pear-irl maze maze_ego 0 diag-maze-irl-ego-upe10-s0 --set updates_per_episode=10
 RUNS
 # shellcheck disable=SC2046  # one argument per run folder
 $PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name report | sort) --out results/report
