@@ -13,7 +13,8 @@
 # layout augmentation (augment=dihedral) carries $PREV_AUG (its seeds: diag-maze-*-noaug-*); the last block is
 # the maze preset as it stands (seeds 0-2), the same with the gates observation, and diagnostics (a
 # higher threshold, a 5-step window, a miss penalty, hindsight actions, 300k steps, the margin on the high level,
-# relative subgoals), then the maze with the wall grid seen from the gripper (obs_mode=ego). The cpu preset
+# relative subgoals), then the maze with the wall grid seen from the gripper (obs_mode=ego, seeds 0-2, and with half the
+# updates per episode). The cpu preset
 # runs pick in bf16 (where the CPU has it) and maze in fp32; fp32/ and bf16/ hold the other precision of the same runs (the bf16
 # comparison), which the report leaves out. Demos are collected first when missing; training reads the env options from
 # the demo file. Each run's metrics.jsonl, config.json and env.json are copied to results/<run>/, and
@@ -166,6 +167,7 @@ pear-irl maze maze_ego 0 pear-irl-maze-ego-s0
 pear-bc maze maze_ego 1 pear-bc-maze-ego-s1
 pear-irl maze maze_ego 1 pear-irl-maze-ego-s1
 pear-bc maze maze_ego 2 pear-bc-maze-ego-s2
+pear-irl maze maze_ego 2 pear-irl-maze-ego-s2
 pear-bc maze maze_ego 0 diag-maze-bc-ego-upe10-s0 --set updates_per_episode=10
 pear-irl maze maze_ego 0 diag-maze-irl-ego-upe10-s0 --set updates_per_episode=10
 RUNS
