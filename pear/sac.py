@@ -153,9 +153,7 @@ class TwinQ(nn.Module):
         k, own = x_shared.shape[-1], torch.cat([x_own, a], dim=-1)
         h = torch.baddbmm(bs[0], own.expand(self.n, *own.shape), ws[0][:, k:])
         h = h.add_(torch.bmm(x_shared.expand(self.n, *x_shared.shape), ws[0][:, :k]).index_select(1, rows))
-        for w, b in zip(ws[1:], bs[1:]):
-            h = torch.baddbmm(b, h.relu_(), w)
-        return h.squeeze(-1).float()
+        return self._rest(h, ws, bs)
 
 
 @dataclass
