@@ -18,9 +18,8 @@ from __future__ import annotations
 
 import torch
 from torch import nn
-from torch.func import functional_call
 
-from pear.sac import LossTerm, UpdateContext, mlp
+from pear.sac import LossTerm, UpdateContext, forward_frozen, mlp
 
 
 def _expert_rows(ctx: UpdateContext) -> torch.Tensor:
@@ -62,7 +61,7 @@ class GAILTerm(LossTerm):
             raise ValueError(f"unknown negatives {negatives!r}")
         self.psi, self.deterministic, self.gp, self.negatives = psi, deterministic, gp, negatives
         self.disc = mlp(x_dim + act_dim, hidden, 1)
-        self.optimizer = torch.optim.Adam(self.disc.parameters(), lr=lr, betas=(beta1, 0.999))
+        self.optimizer = torch.optim.Adam(self.disc.parameters(), lr=lr, betas=(beta1, 0.999), fused=True)
 
     @torch.no_grad()
     def reward(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
@@ -93,8 +92,7 @@ class GAILTerm(LossTerm):
         loss_d = 0.5 * (d_e - 1.0).square().mean() + 0.5 * d_pi.square().mean()
         if self.gp:  # keeps D smooth
             loss_d = loss_d + self.gp * self._penalty(x, a_e, x, a_pi.detach())
-        frozen = {k: v.detach() for k, v in self.disc.named_parameters()}
-        d_gen = functional_call(self.disc, frozen, (torch.cat([x, a_pi], -1),)).float().squeeze(-1)
+        d_gen = forward_frozen(self.disc, torch.cat([x, a_pi], -1)).float().squeeze(-1)
         loss_g = 0.5 * (d_gen - 1.0).square().mean()
         mse = (ctx.pi_mean[rows].detach() - a_e).square().sum(-1).mean()  # how close imitation is (as BC's "bc")
         return loss_d + self.psi * loss_g, {"disc": loss_d.item(), "gen": loss_g.item(), "il_mse": mse.item()}

@@ -78,6 +78,14 @@ def mlp(in_dim: int, hidden: Sequence[int], out_dim: int) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def forward_frozen(net: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
+    """``net(x)`` through detached weights, so gradients reach ``x`` only (a generator's pass through its
+    discriminator); the same ops as ``net(x)``, without ``functional_call``'s parameter swap (half its time)."""
+    for layer in net:
+        x = F.linear(x, layer.weight.detach(), layer.bias.detach()) if isinstance(layer, nn.Linear) else layer(x)
+    return x
+
+
 class Actor(nn.Module):
     """tanh-squashed diagonal Gaussian; returns (sampled action, log-prob, deterministic action)."""
 

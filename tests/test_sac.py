@@ -11,7 +11,7 @@ import torch
 from pear.buffers import HERBuffer, TransitionSet, mix
 from pear.normalizer import Normalizer
 from pear.regularizers import BCTerm, GAILTerm, MarginTerm
-from pear.sac import SAC, Actor, SACConfig, TwinQ
+from pear.sac import SAC, Actor, SACConfig, TwinQ, forward_frozen, mlp
 
 torch.set_num_threads(1)
 
@@ -53,6 +53,16 @@ def test_fused_twin_critics_equal_two_separate_mlps():
     assert pi.grad is not None and all(p.grad is None for p in q.parameters())
     q_a.sum().backward()
     assert all(p.grad is not None for p in q.parameters())
+
+
+def test_forward_frozen_is_the_net_with_gradients_to_the_input_only():
+    torch.manual_seed(0)
+    net = mlp(5, (8, 8), 1)
+    x = torch.randn(10, 5, requires_grad=True)
+    out = forward_frozen(net, x)
+    assert torch.equal(out, net(x))
+    out.sum().backward()
+    assert x.grad is not None and all(p.grad is None for p in net.parameters())
 
 
 def _batch(n=128, obs=4, act=2, r=-1.0, mask=0.0):
