@@ -14,7 +14,8 @@
 # the maze preset as it stands (seeds 0-2), the same with the gates observation, and diagnostics (a
 # higher threshold, a 5-step window, a miss penalty, hindsight actions, 300k steps, the margin on the high level,
 # relative subgoals), then the maze with the wall grid seen from the gripper (obs_mode=ego, seeds 0-2, and with half the
-# updates per episode). The cpu preset
+# updates per episode); last, slow/: seed 0 of the preset again on the slower machine of 2026-12-17/18 (the ego maze
+# alone with both cores, threads=2; pick, where bf16=auto resolves to fp32 there), left out of the report as duplicate seeds. The cpu preset
 # runs pick in bf16 (where the CPU has it) and maze in fp32; fp32/ and bf16/ hold the other precision of the same runs (the bf16
 # comparison), which the report leaves out. Demos are collected first when missing; training reads the env options from
 # the demo file. Each run's metrics.jsonl, config.json and env.json are copied to results/<run>/, and
@@ -170,7 +171,11 @@ pear-bc maze maze_ego 2 pear-bc-maze-ego-s2
 pear-irl maze maze_ego 2 pear-irl-maze-ego-s2
 pear-bc maze maze_ego 0 diag-maze-bc-ego-upe10-s0 --set updates_per_episode=10
 pear-irl maze maze_ego 0 diag-maze-irl-ego-upe10-s0 --set updates_per_episode=10
+pear-bc maze maze_ego 0 slow/pear-bc-maze-ego-2threads-s0 --set threads=2
+pear-irl maze maze_ego 0 slow/pear-irl-maze-ego-2threads-s0 --set threads=2
+pear-irl pick pick 0 slow/pear-irl-pick-s0
+pear-bc pick pick 0 slow/pear-bc-pick-s0
 RUNS
 # shellcheck disable=SC2046  # one argument per run folder
-$PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name report | sort) --out results/report
+$PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name slow ! -name report | sort) --out results/report
 $PEAR report results/pear-{bc,irl}-pick-s* results/pear-{bc,irl}-maze-s? results/pear-{bc,irl}-maze-ego-s? --out results/report/preset
