@@ -175,6 +175,8 @@ pear-bc maze maze_ego 0 slow/pear-bc-maze-ego-2threads-s0 --set threads=2
 pear-irl maze maze_ego 0 slow/pear-irl-maze-ego-2threads-s0 --set threads=2
 pear-irl pick pick 0 slow/pear-irl-pick-s0
 pear-bc pick pick 0 slow/pear-bc-pick-s0
+pear-irl pick pick 3 slow/pear-irl-pick-s3
+pear-irl pick pick 4 slow/pear-irl-pick-s4
 RUNS
 # shellcheck disable=SC2046  # one argument per run folder
 $PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name slow ! -name report | sort) --out results/report
