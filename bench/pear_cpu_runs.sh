@@ -14,8 +14,9 @@
 # the maze preset as it stands (seeds 0-2), the same with the gates observation, and diagnostics (a
 # higher threshold, a 5-step window, a miss penalty, hindsight actions, 300k steps, the margin on the high level,
 # relative subgoals), then the maze with the wall grid seen from the gripper (obs_mode=ego, seeds 0-2, and with half the
-# updates per episode); last, slow/: seed 0 of the preset again on the slower machine of 2026-12-17/18 (the ego maze
-# alone with both cores, threads=2; pick, where bf16=auto resolves to fp32 there), left out of the report as duplicate seeds. The cpu preset
+# updates per episode); last, slow/: preset seeds run again on the slower machine of 2026-12-17/18 (the ego maze seed 0
+# alone with both cores, threads=2; pick seed 0 and PEAR-IRL seeds 3 and 4, where bf16=auto resolves to fp32 there), left
+# out of the report as duplicate seeds. The cpu preset
 # runs pick in bf16 (where the CPU has it) and maze in fp32; fp32/ and bf16/ hold the other precision of the same runs (the bf16
 # comparison), which the report leaves out. Demos are collected first when missing; training reads the env options from
 # the demo file. Each run's metrics.jsonl, config.json and env.json are copied to results/<run>/, and
