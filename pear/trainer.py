@@ -6,7 +6,8 @@ written atomically at every evaluation, and (``snapshots``) ``snapshots/step_<en
 weights-only policy of every evaluation, so pictures can show how the policy changed over training.
 Episodes start on explicitly chosen train configurations and evaluation uses the deterministic actor on
 fixed configurations, so on CPU a run is a function of its config: the same seed gives the same metrics,
-and ``resume`` after a kill gives the uninterrupted run's.
+and ``resume`` after a kill gives the uninterrupted run's. Evaluation has no side effects on training, so
+(``eval_async``) a grid point's evaluation runs in a forked copy of the process while training goes on.
 """
 
 from __future__ import annotations
@@ -14,6 +15,9 @@ from __future__ import annotations
 import importlib
 import json
 import os
+import select
+import signal
+import sys
 import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -22,13 +26,15 @@ import numpy as np
 import torch
 
 from pear.agents import EnvSpec, demo_arrays, make_agent
-from pear.errors import DataError, UsageError
+from pear.errors import DataError, PearError, UsageError
 from pear.presets import TrainConfig
 from pear.relabel import DemoArrays
 from pear.run_files import CHECKPOINT, CONFIG, ENV_FILE, METRICS, SNAPSHOTS  # noqa: F401 (re-exported)
 
 #: metrics that legitimately differ between otherwise identical runs
 TIMING_KEYS = ("wall_time", "relabel_time", "steps_per_s")
+#: the fields of a metrics row that its evaluation fills in
+EVAL_KEYS = ("test_success", "test_episodes", "train_success", "nonstationarity")
 
 
 def make_env(name: str, kwargs: dict[str, Any] | None = None):
@@ -125,6 +131,72 @@ def load_snapshot(path: str | os.PathLike) -> dict[str, Any]:
         raise DataError(f"cannot read policy snapshot {path}: {exc}") from exc
 
 
+class ForkedCall:
+    """``fn()`` in a forked child process, whose copy of the parent (agent and eval env included) is frozen
+    at the fork: the parent trains on while the child evaluates on the other core, and the result, sent
+    back as JSON, is what ``fn()`` would have returned in the parent at that moment. Linux only (fork with
+    torch's thread pools is not safe on macOS, and Windows has no fork)."""
+
+    available = sys.platform.startswith("linux")
+
+    def __init__(self, fn: Callable[[], dict[str, Any]]) -> None:
+        read, write = os.pipe()
+        parent = os.getpid()
+        self.pid = os.fork()
+        if self.pid == 0:  # the child: never returns into the caller
+            status = 1
+            try:
+                os.close(read)
+                _die_with(parent)
+                torch.set_num_threads(1)
+                payload, status = json.dumps({"result": fn()}), 0
+            except BaseException as exc:  # reported to the parent, which raises it
+                payload = json.dumps({"error": f"{type(exc).__name__}: {exc}"})
+            finally:
+                try:
+                    with os.fdopen(write, "w") as f:
+                        f.write(payload)
+                finally:
+                    os._exit(status)
+        os.close(write)
+        self._read: int | None = read
+
+    def done(self) -> bool:
+        """The child has sent its result (or died): :meth:`result` will not block."""
+        return bool(select.select([self._read], [], [], 0)[0])
+
+    def result(self) -> dict[str, Any]:
+        """Wait for the child; its result, or PearError with its error."""
+        with os.fdopen(self._read, "r") as f:
+            data = f.read()
+        self._read = None
+        os.waitpid(self.pid, 0)
+        msg = json.loads(data) if data else {"error": "the evaluation process died without a result"}
+        if "error" in msg:
+            raise PearError(f"evaluation process failed: {msg['error']}")
+        return msg["result"]
+
+    def cancel(self) -> None:
+        """Kill and reap the child (the parent is stopping)."""
+        if self._read is not None:
+            os.kill(self.pid, signal.SIGKILL)
+            os.waitpid(self.pid, 0)
+            os.close(self._read)
+            self._read = None
+
+
+def _die_with(parent: int) -> None:
+    """Make this child get SIGKILL when its parent dies (a killed run leaves no evaluation running)."""
+    import ctypes
+    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+
+def _no_nan(row: dict[str, Any]) -> dict[str, Any]:
+    return {k: None if isinstance(v, float) and np.isnan(v) else v for k, v in row.items()}
+
+
 def _write_metrics(path: Path, rows: Sequence[dict]) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text("".join(json.dumps(r) + "\n" for r in rows))
@@ -159,6 +231,8 @@ class Trainer:
         self.next_repop = 0
         self.wall = 0.0
         self.metrics: list[dict[str, Any]] = []
+        self.pending_eval = False  # the last metrics row still awaits its evaluation
+        self._eval_job: ForkedCall | None = None
         self._losses: dict[str, list[float]] = {}
         self._train_success: list[float] = []
 
@@ -166,7 +240,7 @@ class Trainer:
     def state_dict(self) -> dict[str, Any]:
         return {"config": json.loads(self.cfg.to_json()), "agent": self.agent.state_dict(),
                 "counters": {"env_steps": self.env_steps, "episodes": self.episodes, "next_eval": self.next_eval,
-                             "next_repop": self.next_repop, "wall": self.wall},
+                             "next_repop": self.next_repop, "wall": self.wall, "pending_eval": self.pending_eval},
                 "metrics": self.metrics, "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
                 "relabel_seconds": getattr(self.agent, "relabel_seconds", 0.0)}
 
@@ -175,6 +249,7 @@ class Trainer:
         c = state["counters"]
         self.env_steps, self.episodes = c["env_steps"], c["episodes"]
         self.next_eval, self.next_repop, self.wall = c["next_eval"], c["next_repop"], c["wall"]
+        self.pending_eval = bool(c.get("pending_eval", False))  # the agent is as it was at that row's grid point
         self.metrics = list(state["metrics"])
         self.rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
@@ -188,7 +263,11 @@ class Trainer:
             snap = {"env_steps": self.env_steps, "step": self.metrics[-1]["step"], "policy": self.agent.policy_state()}
             _atomic_save(snap, self.out / SNAPSHOTS / f"step_{self.env_steps:08d}.pt")
         _atomic_save(self.state_dict(), self.out / CHECKPOINT)
-        _write_metrics(self.out / METRICS, self.metrics)
+        self._write_metrics()
+
+    def _write_metrics(self) -> None:
+        """The finished rows only: a row awaiting its evaluation is in the checkpoint, not in the file."""
+        _write_metrics(self.out / METRICS, self.metrics[:-1] if self.pending_eval else self.metrics)
 
     def resume(self) -> bool:
         """Load the run folder's checkpoint if there is one (config must match); False otherwise."""
@@ -206,20 +285,48 @@ class Trainer:
         return True
 
     # ------------------------------------------------------------ loop
-    def _evaluate(self, final: bool) -> dict[str, Any]:
+    def _eval_fields(self, final: bool) -> dict[str, Any]:
+        """The evaluation of a metrics row (:data:`EVAL_KEYS`): the agent as it is now, on fixed configurations."""
         cfg = self.cfg
         test = evaluate(self.eval_env, self.agent, "test", cfg.final_eval_episodes if final else cfg.eval_episodes)
         train = evaluate(self.eval_env, self.agent, "train", cfg.eval_train_episodes)
+        return {"test_success": test["success"], "test_episodes": test["episodes"],
+                "train_success": train["success"], "nonstationarity": test["nonstationarity"]}
+
+    def _grid_row(self, final: bool) -> dict[str, Any]:
+        """A metrics row's training side (counters, mean losses since the last row, timing); its
+        :data:`EVAL_KEYS` stay None until :meth:`_eval_fields` fills them."""
         row: dict[str, Any] = {
             "step": self.next_eval if not final else self.env_steps, "env_steps": self.env_steps,
-            "episodes": self.episodes, "test_success": test["success"], "test_episodes": test["episodes"],
-            "train_success": train["success"], "nonstationarity": test["nonstationarity"],
+            "episodes": self.episodes, **dict.fromkeys(EVAL_KEYS),
             "rollout_success": float(np.mean(self._train_success)) if self._train_success else float("nan"),
         }
         row.update({k: float(np.mean(v)) for k, v in sorted(self._losses.items())})
         row.update(wall_time=round(self.wall, 2), relabel_time=round(getattr(self.agent, "relabel_seconds", 0.0), 3))
         self._losses, self._train_success = {}, []
-        return {k: None if isinstance(v, float) and np.isnan(v) else v for k, v in row.items()}
+        return _no_nan(row)
+
+    def _start_eval(self) -> None:
+        """Evaluate the last row's grid point: in a forked child (``eval_async``) or here and now."""
+        self.pending_eval = True
+        if self.cfg.eval_async and ForkedCall.available:
+            self._eval_job = ForkedCall(lambda: self._eval_fields(final=False))
+        else:
+            self._finish_eval(self._eval_fields(final=False))
+
+    def _finish_eval(self, fields: dict[str, Any]) -> None:
+        self.metrics[-1].update(_no_nan(fields))
+        self.pending_eval, self._eval_job = False, None
+
+    def _collect_eval(self, block: bool, progress: Callable[[int, dict | None], None] | None) -> None:
+        """Fill the pending row from its child once it has finished (``block``: wait for it), and report it."""
+        job = self._eval_job
+        if job is None or not (block or job.done()):
+            return
+        self._finish_eval(job.result())
+        self._write_metrics()
+        if progress:
+            progress(self.env_steps, self.metrics[-1])
 
     def run(self, progress: Callable[[int, dict | None], None] | None = None) -> list[dict[str, Any]]:
         """Train until ``cfg.steps`` env steps, then a final evaluation with ``final_eval_episodes``."""
@@ -228,18 +335,32 @@ class Trainer:
         (self.out / CONFIG).write_text(cfg.to_json())
         (self.out / ENV_FILE).write_text(json.dumps({"env": cfg.env, "env_kwargs": self.env_kwargs}, sort_keys=True))
         t0 = time.perf_counter() - self.wall
+        if self.pending_eval:  # resumed from a checkpoint written while its row's evaluation ran
+            self._start_eval()
+        try:
+            self._loop(t0, progress)
+        finally:
+            if self._eval_job is not None:
+                self._eval_job.cancel()
+                self._eval_job = None
+        return self.metrics
+
+    def _loop(self, t0: float, progress: Callable[[int, dict | None], None] | None) -> None:
+        cfg = self.cfg
         p = cfg.repopulate_every
         while True:
             if self.env_steps >= self.next_repop and (self.next_repop == 0 or p > 0):
                 self.agent.repopulate()
                 self.next_repop = self.env_steps + p if p > 0 else float("inf")
             if self.env_steps >= self.next_eval and self.env_steps < cfg.steps:
+                self._collect_eval(True, progress)
                 self.wall = time.perf_counter() - t0
-                self.metrics.append(self._evaluate(final=False))
+                self.metrics.append(self._grid_row(final=False))
+                self._start_eval()
                 self.next_eval += cfg.eval_every
                 self.wall = time.perf_counter() - t0
                 self.save()
-                if progress:
+                if progress and not self.pending_eval:
                     progress(self.env_steps, self.metrics[-1])
             if self.env_steps >= cfg.steps:
                 break
@@ -254,18 +375,20 @@ class Trainer:
             self._train_success.append(float(success))
             for k, v in self.agent.update(cfg.updates_per_episode).items():
                 self._losses.setdefault(k, []).append(v)
+            self._collect_eval(False, progress)
             if progress:
                 progress(self.env_steps, None)
+        self._collect_eval(True, progress)
         if not self.metrics or self.metrics[-1].get("final") is not True:
             self.wall = time.perf_counter() - t0
-            row = self._evaluate(final=True)
+            row = self._grid_row(final=True)
+            row.update(_no_nan(self._eval_fields(final=True)))
             row["final"] = True
             self.metrics.append(row)
             self.wall = time.perf_counter() - t0
             self.save()
             if progress:
                 progress(self.env_steps, row)
-        return self.metrics
 
 
 def load_run(run: str | os.PathLike, *, demos_path: str | None = None):

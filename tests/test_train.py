@@ -121,11 +121,35 @@ def test_resume_after_interruption_equals_uninterrupted(algo, over, demos, tmp_p
             raise _Kill
     with pytest.raises(_Kill):
         Trainer(cfg, tmp_path / "cut").run(killer)
-    saved = [json.loads(line) for line in (tmp_path / "cut" / METRICS).read_text().splitlines()]
-    assert len(saved) == 2
+    state = torch.load(tmp_path / "cut" / CHECKPOINT, weights_only=False)
+    # cut while the second row's evaluation ran in its child: resume evaluates it again
+    assert len(state["metrics"]) == 2 and state["counters"]["pending_eval"]
     t = Trainer(cfg, tmp_path / "cut")
     assert t.resume()
     assert strip_timing(t.run()) == strip_timing(full)
+
+
+def test_async_evaluation_equals_in_process(demos, tmp_path, monkeypatch):
+    """Grid evaluations in forked children (the default) give the in-process evaluations' metrics."""
+    import pear.trainer
+    forks = []
+    real = pear.trainer.ForkedCall.__init__
+    monkeypatch.setattr(pear.trainer.ForkedCall, "__init__", lambda self, fn: forks.append(1) or real(self, fn))
+    forked = Trainer(_cfg("pear-irl", demos), tmp_path / "forked").run()
+    here = Trainer(_cfg("pear-irl", demos, eval_async=False), tmp_path / "here").run()
+    assert len(forks) == 2  # the grid rows at 0 and 150; the final one is evaluated in the trainer
+    assert strip_timing(forked) == strip_timing(here)
+    assert strip_timing([json.loads(line) for line in (tmp_path / "forked" / METRICS).read_text().splitlines()]) \
+        == strip_timing(here)
+
+
+def test_failed_evaluation_child_stops_the_run(demos, tmp_path):
+    from pear.errors import PearError
+    trainer = Trainer(_cfg("pear-bc", demos), tmp_path / "r")
+    trainer._eval_fields = lambda final: 1 / 0  # raises in the child
+    with pytest.raises(PearError, match="evaluation process failed: ZeroDivisionError"):
+        trainer.run()
+    assert trainer._eval_job is None
 
 
 def _sets(over: dict) -> list[str]:
