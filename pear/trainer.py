@@ -329,7 +329,9 @@ class Trainer:
             progress(self.env_steps, self.metrics[-1])
 
     def run(self, progress: Callable[[int, dict | None], None] | None = None) -> list[dict[str, Any]]:
-        """Train until ``cfg.steps`` env steps, then a final evaluation with ``final_eval_episodes``."""
+        """Train until ``cfg.steps`` env steps, then a final evaluation with ``final_eval_episodes``.
+        ``progress(env_steps, row)`` comes after every episode (row None) and when a metrics row is
+        complete: at once when evaluating in-process, when the child reports with ``eval_async``."""
         cfg = self.cfg
         self.out.mkdir(parents=True, exist_ok=True)
         (self.out / CONFIG).write_text(cfg.to_json())

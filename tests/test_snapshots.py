@@ -37,9 +37,11 @@ def demos(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def run(demos, tmp_path_factory):
-    """A finished run, with the deterministic actions of both levels recorded at every evaluation."""
+    """A finished run, with the deterministic actions of both levels recorded at every evaluation. It
+    evaluates in-process, so that a row's callback comes before training moves on (with ``eval_async`` it
+    comes when the child reports); the other tests' runs evaluate in a child and must match this one."""
     out = tmp_path_factory.mktemp("runs") / "on"
-    trainer = Trainer(_cfg(demos), out)
+    trainer = Trainer(_cfg(demos, eval_async=False), out)
     at_eval: dict[int, list[np.ndarray]] = {}
     trainer.run(lambda step, row: at_eval.__setitem__(step, _actions(trainer.agent)) if row else None)
     return out, trainer, at_eval
