@@ -148,6 +148,9 @@ class ForkedCall:
             try:
                 os.close(read)
                 _die_with(parent)
+                # lowest priority: the child takes the cycles the trainer leaves idle (env steps, acting), never
+                # a core from its thread team (a team with a preempted thread stalls at every barrier)
+                os.nice(19)
                 torch.set_num_threads(1)
                 payload, status = json.dumps({"result": fn()}), 0
             except BaseException as exc:  # reported to the parent, which raises it
@@ -311,15 +314,12 @@ class Trainer:
         self.pending_eval = True
         if self.cfg.eval_async and ForkedCall.available:
             self._eval_job = ForkedCall(lambda: self._eval_fields(final=False))
-            # leave the child its core: an OpenMP team with a thread preempted stalls at every barrier
-            torch.set_num_threads(max(1, self.cfg.threads - 1))
         else:
             self._finish_eval(self._eval_fields(final=False))
 
     def _finish_eval(self, fields: dict[str, Any]) -> None:
         self.metrics[-1].update(_no_nan(fields))
         self.pending_eval, self._eval_job = False, None
-        torch.set_num_threads(self.cfg.threads)
 
     def _collect_eval(self, block: bool, progress: Callable[[int, dict | None], None] | None) -> None:
         """Fill the pending row from its child once it has finished (``block``: wait for it), and report it."""
@@ -348,7 +348,6 @@ class Trainer:
             if self._eval_job is not None:
                 self._eval_job.cancel()
                 self._eval_job = None
-                torch.set_num_threads(self.cfg.threads)
         return self.metrics
 
     def _loop(self, t0: float, progress: Callable[[int, dict | None], None] | None) -> None:

@@ -143,6 +143,16 @@ def test_async_evaluation_equals_in_process(demos, tmp_path, monkeypatch):
         == strip_timing(here)
 
 
+def test_evaluation_child_runs_at_the_lowest_priority(demos, tmp_path):
+    """The child must never take a core from the trainer's threads: it runs at nice 19, the final
+    evaluation (in the trainer) at the trainer's own priority."""
+    trainer = Trainer(_cfg("pear-bc", demos), tmp_path / "r")
+    evaluate_now = trainer._eval_fields
+    trainer._eval_fields = lambda final: {**evaluate_now(final), "nice": os.nice(0)}
+    rows = trainer.run()
+    assert [r["nice"] for r in rows] == [min(19, os.nice(0) + 19)] * (len(rows) - 1) + [os.nice(0)]
+
+
 def test_failed_evaluation_child_stops_the_run(demos, tmp_path):
     from pear.errors import PearError
     trainer = Trainer(_cfg("pear-bc", demos), tmp_path / "r")
