@@ -16,7 +16,10 @@
 # relative subgoals), then the maze with the wall grid seen from the gripper (obs_mode=ego, seeds 0-2, and with half the
 # updates per episode); last, slow/: preset seeds run again on the slower machine of 2026-12-17/18 (the ego maze seed 0
 # alone with both cores, threads=2; pick seed 0 and PEAR-IRL seeds 3 and 4, where bf16=auto resolves to fp32 there), left
-# out of the report as duplicate seeds. The cpu preset
+# out of the report as duplicate seeds; epyc/: the four seed-0 runs again on the machine of 2026-12-18, one at a time,
+# alone with both cores, evaluations in a child (eval_async; at normal priority then, commit e54ceb8), two of them with
+# in-process evaluation (*-inproc-*) and again with the child at nice 19 (*-nice-*, the current code): the timing
+# triples; then pick PEAR-IRL seeds 1 and 2 there (fp32, two at a time); left out of the report too. The cpu preset
 # runs pick in bf16 (where the CPU has it) and maze in fp32; fp32/ and bf16/ hold the other precision of the same runs (the bf16
 # comparison), which the report leaves out. Demos are collected first when missing; training reads the env options from
 # the demo file. Each run's metrics.jsonl, config.json and env.json are copied to results/<run>/, and
@@ -178,7 +181,17 @@ pear-irl pick pick 0 slow/pear-irl-pick-s0
 pear-bc pick pick 0 slow/pear-bc-pick-s0
 pear-irl pick pick 3 slow/pear-irl-pick-s3
 pear-irl pick pick 4 slow/pear-irl-pick-s4
+pear-irl maze maze_ego 0 epyc/pear-irl-maze-ego-s0 --set threads=2
+pear-irl pick pick 0 epyc/pear-irl-pick-s0 --set threads=2
+pear-bc pick pick 0 epyc/pear-bc-pick-s0 --set threads=2
+pear-bc maze maze_ego 0 epyc/pear-bc-maze-ego-s0 --set threads=2
+pear-irl maze maze_ego 0 epyc/pear-irl-maze-ego-inproc-s0 --set threads=2 --set eval_async=false
+pear-irl pick pick 0 epyc/pear-irl-pick-inproc-s0 --set threads=2 --set eval_async=false
+pear-irl maze maze_ego 0 epyc/pear-irl-maze-ego-nice-s0 --set threads=2
+pear-irl pick pick 0 epyc/pear-irl-pick-nice-s0 --set threads=2
+pear-irl pick pick 1 epyc/pear-irl-pick-s1
+pear-irl pick pick 2 epyc/pear-irl-pick-s2
 RUNS
 # shellcheck disable=SC2046  # one argument per run folder
-$PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name slow ! -name report | sort) --out results/report
+$PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name slow ! -name epyc ! -name report | sort) --out results/report
 $PEAR report results/pear-{bc,irl}-pick-s* results/pear-{bc,irl}-maze-s? results/pear-{bc,irl}-maze-ego-s? --out results/report/preset
