@@ -195,3 +195,4 @@ RUNS
 # shellcheck disable=SC2046  # one argument per run folder
 $PEAR report $(find results -mindepth 1 -maxdepth 1 -type d ! -name fp32 ! -name bf16 ! -name slow ! -name epyc ! -name report | sort) --out results/report
 $PEAR report results/pear-{bc,irl}-pick-s* results/pear-{bc,irl}-maze-s? results/pear-{bc,irl}-maze-ego-s? --out results/report/preset
+$PEAR report results/epyc/pear-bc-pick-s0 results/epyc/pear-irl-pick-nice-s0 results/epyc/pear-bc-maze-ego-s0 results/epyc/pear-irl-maze-ego-nice-s0 --out results/report/epyc
