@@ -114,8 +114,9 @@ class TrainConfig:
     eval_episodes: int = _f(50, "test-split episodes per evaluation")
     eval_train_episodes: int = _f(20, "train-split episodes per evaluation")
     final_eval_episodes: int = _f(100, "test-split episodes of the last evaluation")
-    eval_async: bool = _f(True, "run each grid evaluation in a forked child process (Linux) while training goes on, "
-                          "on the other core: the same metrics, less wall time; false: in the training process")
+    eval_async: bool = _f(True, "run each grid evaluation in a forked child process (Linux; at nice 19, in the "
+                          "cycles training leaves idle) while training goes on: the same metrics, less wall "
+                          "time; false: in the training process")
     snapshots: bool = _f(True, "save a weights-only policy snapshot (actors, normalisers, subgoal bounds) at every "
                          "evaluation, snapshots/step_<env_steps>.pt, for `pear report --subgoals` over training")
 
