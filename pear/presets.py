@@ -232,7 +232,8 @@ CPU_ENV: dict[str, dict[str, Any]] = {
 #: momentum 0.9 kept the GAN circling its equilibrium (gan_beta1=0.5); 32 expert rows per batch were too few
 #: for the discriminator (expert_fraction=0.5); the stronger RL term moves the levels where imitation has no
 #: rows: block in hand, short of a subgoal the expert never missed (rl_scale). PEAR-IRL: 0.00 -> 0.74 / 0.47 /
-#: 0.56 / 0.24 (seeds 0-3). PEAR-BC keeps CPU_ENV's values: with these it fell from 0.84 to 0.56 (seed 0).
+#: 0.56 / 0.24 (seeds 0-3); with the averaged actor 0.75 / 0.53 / 0.57 / 0.22 / 0.42 (seeds 0-4, bf16), the same
+#: spread in fp32. PEAR-BC keeps CPU_ENV's values: with these it fell from 0.84 to 0.56 (seed 0).
 CPU_ENV_IL: dict[tuple[str, str], dict[str, Any]] = {
     ("pick", "irl"): {"norm_inputs": "demos", "gan_beta1": 0.5, "expert_fraction": 0.5, "rl_scale": 0.3},
 }
