@@ -223,6 +223,12 @@ CPU_ENV: dict[str, dict[str, Any]] = {
     # 0.24 -> 0.37 / 0.48 (mirrors alone, augment=reflect, gave about half of that, results/README.md)
     "maze": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10,
              "relabel_normalize": False, "q_thresh": -13.0, "rl_scale": 0.1, "bf16": False, "augment": "dihedral"},
+    # step budgets for bin, hollow, rope and kitchen: measured run times, fractions of the paper's steps in
+    # docs/learning.md ("cpu preset per environment")
+    "bin": {"steps": 100_000, "eval_every": 10_000},
+    "hollow": {"steps": 100_000, "eval_every": 10_000},
+    "rope": {"steps": 40_000, "eval_every": 4_000, "repopulate_every": 10_000},
+    "kitchen": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10},
 }
 
 
@@ -234,8 +240,10 @@ CPU_ENV: dict[str, dict[str, Any]] = {
 #: rows: block in hand, short of a subgoal the expert never missed (rl_scale). PEAR-IRL: 0.00 -> 0.74 / 0.47 /
 #: 0.56 / 0.24 (seeds 0-3); with the averaged actor 0.75 / 0.53 / 0.57 / 0.22 / 0.42 (seeds 0-4, bf16), the same
 #: spread in fp32. PEAR-BC keeps CPU_ENV's values: with these it fell from 0.84 to 0.56 (seed 0).
+_FETCH_GAIL = {"norm_inputs": "demos", "gan_beta1": 0.5, "expert_fraction": 0.5, "rl_scale": 0.3}
+#: bin and hollow take pick's values: the same arm, observation layout and kind of scripted expert
 CPU_ENV_IL: dict[tuple[str, str], dict[str, Any]] = {
-    ("pick", "irl"): {"norm_inputs": "demos", "gan_beta1": 0.5, "expert_fraction": 0.5, "rl_scale": 0.3},
+    ("pick", "irl"): _FETCH_GAIL, ("bin", "irl"): _FETCH_GAIL, ("hollow", "irl"): _FETCH_GAIL,
 }
 
 

@@ -106,6 +106,32 @@ def find_runs(roots: Iterable[str | Path]) -> list[Run]:
     return runs
 
 
+#: end-of-training success of the paper's own curves, read by eye (about +-0.03) from the authors' plots
+#: (SPEC §6); "≈0" entered as 0. Bin and kitchen are train success (the authors had no test rollouts there)
+PAPER_SUCCESS: dict[str, dict[str, float]] = {
+    "maze": {"pear-irl": 0.84, "pear-bc": 0.57, "rpl": 0.51, "hac": 0.69, "raps": 0.82,
+             "dac": 0.0, "hier": 0.0, "hier-neg": 0.0, "flat": 0.0},
+    "pick": {"pear-irl": 0.92, "pear-bc": 0.16, "rpl": 0.03, "hac": 0.0, "raps": 0.0,
+             "dac": 0.0, "hier": 0.0, "hier-neg": 0.0, "flat": 0.0},
+    "bin": {"pear-irl": 0.79, "pear-bc": 0.15, "rpl": 0.02, "hac": 0.0, "raps": 0.0,
+            "dac": 0.0, "hier": 0.0, "hier-neg": 0.0, "flat": 0.0},
+    "hollow": {"pear-irl": 0.61, "pear-bc": 0.70, "rpl": 0.21, "hac": 0.01, "raps": 0.0,
+               "dac": 0.0, "hier": 0.0, "hier-neg": 0.0, "flat": 0.0},
+    "rope": {"pear-irl": 0.32, "pear-bc": 0.33, "rpl": 0.03, "hac": 0.02,
+             "dac": 0.02, "hier": 0.02, "hier-neg": 0.02, "flat": 0.02, "bc": 0.15},
+    "kitchen": {"pear-irl": 0.63, "pear-bc": 0.67, "rpl": 0.11, "hac": 0.0, "raps": 0.0,
+                "dac": 0.0, "hier": 0.0, "hier-neg": 0.0, "flat": 0.0},
+}
+#: the envs whose paper numbers are train success (the authors had no held-out rollouts there)
+PAPER_TRAIN_PROTOCOL = frozenset({"bin", "kitchen"})
+
+
+def paper_success(env: str, algo: str) -> float | None:
+    """The paper's number for a summary row: only the preset itself on the env as the paper ran it (a
+    variant label such as ``maze+obs_mode=ego`` or ``pear-irl+steps=1000`` has none)."""
+    return PAPER_SUCCESS.get(env, {}).get(algo)
+
+
 def iqm(values: np.ndarray) -> float:
     """Interquartile mean: the mean of the middle 50% (rliable's robust aggregate)."""
     v = np.sort(np.asarray(values, dtype=float))
@@ -132,17 +158,23 @@ def group(runs: list[Run]) -> dict[tuple[str, str], list[Run]]:
 
 
 def summary(runs: list[Run], key: str = "test_success") -> list[dict[str, Any]]:
-    """One row per (env, algo): final success mean, min, max, IQM and its 95% bootstrap CI over seeds."""
+    """One row per (env, algo): final success mean, min, max, IQM and its 95% bootstrap CI over seeds; the
+    same final row's train-split success (the authors' protocol); the paper's number; minutes per run."""
     rows = []
     for (env, algo), members in group(runs).items():
         finals = np.array([r.final(key) for r in members])
         lo, hi = bootstrap_ci(finals)
+        train = [r.final("train_success") for r in members if any("train_success" in row for row in r.rows)]
+        walls = np.array([r.rows[-1].get("wall_time", np.nan) for r in members], dtype=float)
         rows.append({
             "env": env, "algo": algo, "seeds": [r.seed for r in members], "n": len(members), "metric": key,
             "mean": float(finals.mean()), "min": float(finals.min()), "max": float(finals.max()),
             "iqm": iqm(finals), "iqm_ci95": [lo, hi],
+            "train_mean": float(np.mean(train)) if train else None,
+            "train_min": float(np.min(train)) if train else None, "train_max": float(np.max(train)) if train else None,
+            "paper": paper_success(env, algo), "paper_protocol": "train" if env in PAPER_TRAIN_PROTOCOL else "test",
             "env_steps": int(max(r.rows[-1].get("env_steps", 0) for r in members)),
-            "wall_time_s": float(np.mean([r.rows[-1].get("wall_time", np.nan) for r in members])),
+            "wall_time_s": float(np.mean(walls)), "wall_time_max_s": float(np.max(walls)),
         })
     return rows
 
@@ -193,11 +225,21 @@ def plot_curves(runs: list[Run], out_dir: Path, key: str = "test_success", ylabe
     return written
 
 
+def _num(v: float | None, fmt: str = ".2f") -> str:
+    return "–" if v is None or not np.isfinite(v) else format(v, fmt)
+
+
 def markdown_table(rows: list[dict[str, Any]]) -> str:
-    lines = ["| env | algo | seeds | final mean | range | IQM [95% CI] | env steps |", "|---|---|---|---|---|---|---|"]
+    """The final-success table: test mean (min–max) and IQM over seeds, train mean, the paper's number (†:
+    the paper's is train success), env steps and minutes per run (mean; max)."""
+    lines = ["| env | algo | seeds | test mean (min–max) | IQM [95% CI] | train mean | paper | env steps | min/run (max) |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['env']} | {r['algo']} | {r['n']} | {r['mean']:.2f} | {r['min']:.2f}–{r['max']:.2f} | "
-                     f"{r['iqm']:.2f} [{r['iqm_ci95'][0]:.2f}, {r['iqm_ci95'][1]:.2f}] | {r['env_steps']} |")
+        paper = _num(r.get("paper")) + (" †" if r.get("paper") is not None and r.get("paper_protocol") == "train" else "")
+        minutes = f"{_num(r.get('wall_time_s', np.nan) / 60, '.1f')} ({_num(r.get('wall_time_max_s', np.nan) / 60, '.1f')})"
+        lines.append(f"| {r['env']} | {r['algo']} | {r['n']} | {r['mean']:.2f} ({r['min']:.2f}–{r['max']:.2f}) | "
+                     f"{r['iqm']:.2f} [{r['iqm_ci95'][0]:.2f}, {r['iqm_ci95'][1]:.2f}] | {_num(r.get('train_mean'))} | "
+                     f"{paper} | {r['env_steps']:,} | {minutes} |")
     return "\n".join(lines) + "\n"
 
 

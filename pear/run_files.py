@@ -4,3 +4,5 @@ them (the report must not import the trainer, which pulls in the MuJoCo environm
 CONFIG, METRICS, CHECKPOINT, SNAPSHOTS = "config.json", "metrics.jsonl", "checkpoint.pt", "snapshots"
 #: the env options the run trained and evaluated with (from the demo file), for reports to tell variants apart
 ENV_FILE = "env.json"
+#: where the run came from: revision, library versions, machine (one entry per start; pear.provenance)
+PROVENANCE = "provenance.json"

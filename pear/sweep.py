@@ -229,7 +229,7 @@ def train_jobs(envs: Iterable[str], algos: Iterable[str], seeds: Iterable[int], 
     for env in envs:
         for algo in algos:
             for seed in seeds:
-                name = f"{_safe(env)}-{algo}-s{seed}"
+                name = f"{algo}-{_safe(env)}-s{seed}"  # the run-folder naming of results/: <algo>-<env>-s<seed>
                 run_dir = root / name
                 spec: dict[str, Any] = {"env": env, "algo": algo, "seed": seed, "preset": preset, "steps": steps,
                                         "demos": demos.format(env=env) if demos else None, "sets": list(sets)}

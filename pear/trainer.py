@@ -15,6 +15,7 @@ from __future__ import annotations
 import importlib
 import json
 import os
+import resource
 import select
 import signal
 import sys
@@ -25,11 +26,12 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import torch
 
+from pear import provenance
 from pear.agents import EnvSpec, demo_arrays, make_agent
 from pear.errors import DataError, PearError, UsageError
 from pear.presets import TrainConfig
 from pear.relabel import DemoArrays
-from pear.run_files import CHECKPOINT, CONFIG, ENV_FILE, METRICS, SNAPSHOTS  # noqa: F401 (re-exported)
+from pear.run_files import CHECKPOINT, CONFIG, ENV_FILE, METRICS, PROVENANCE, SNAPSHOTS  # noqa: F401 (re-exported)
 
 #: metrics that legitimately differ between otherwise identical runs
 TIMING_KEYS = ("wall_time", "relabel_time", "steps_per_s")
@@ -268,6 +270,23 @@ class Trainer:
         _atomic_save(self.state_dict(), self.out / CHECKPOINT)
         self._write_metrics()
 
+    def _provenance(self, entry: dict[str, Any], update: bool = False) -> None:
+        """Append a start's entry to ``provenance.json`` (or, ``update``, add fields to the last one)."""
+        path = self.out / PROVENANCE
+        starts: list[dict[str, Any]] = []
+        if path.exists():
+            try:
+                starts = json.loads(path.read_text())["starts"]
+            except (ValueError, KeyError, TypeError) as exc:
+                raise DataError(f"cannot read {path}: {exc}") from exc
+        if update and starts:
+            starts[-1].update(entry)
+        else:
+            starts.append(entry)
+        tmp = path.with_name(path.name + ".tmp")
+        tmp.write_text(json.dumps({"starts": starts}, indent=1) + "\n")
+        os.replace(tmp, path)
+
     def _write_metrics(self) -> None:
         """The finished rows only: a row awaiting its evaluation is in the checkpoint, not in the file."""
         _write_metrics(self.out / METRICS, self.metrics[:-1] if self.pending_eval else self.metrics)
@@ -339,6 +358,7 @@ class Trainer:
         self.out.mkdir(parents=True, exist_ok=True)
         (self.out / CONFIG).write_text(cfg.to_json())
         (self.out / ENV_FILE).write_text(json.dumps({"env": cfg.env, "env_kwargs": self.env_kwargs}, sort_keys=True))
+        self._provenance(provenance.record(cfg.threads))
         t0 = time.perf_counter() - self.wall
         if self.pending_eval:  # resumed from a checkpoint written while its row's evaluation ran
             self._start_eval()
@@ -392,6 +412,9 @@ class Trainer:
             self.metrics.append(row)
             self.wall = time.perf_counter() - t0
             self.save()
+            usage = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+            self._provenance({"finished": provenance.now(), "wall_time": round(self.wall, 2),
+                              "cpu_seconds": round(sum(u.ru_utime + u.ru_stime for u in usage), 1)}, update=True)
             if progress:
                 progress(self.env_steps, row)
 

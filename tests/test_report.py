@@ -12,7 +12,7 @@ import pytest
 
 from pear.errors import UsageError
 from pear.presets import resolve
-from pear.report import bootstrap_ci, find_runs, iqm, summary
+from pear.report import bootstrap_ci, find_runs, iqm, markdown_table, summary
 from pear_cli.app import run
 
 
@@ -51,6 +51,23 @@ def test_summary_over_seeds_and_report_files(tmp_path, capsys):
     for name in ("test_success_pick.png", "nonstationarity_pick.png", "summary.json", "summary.md"):
         assert (out / name).stat().st_size > 0
     assert "pear-irl" in (out / "summary.md").read_text()
+
+
+def test_table_has_train_success_paper_number_and_minutes(tmp_path):
+    """The paper-table columns: test mean (range), the final row's train success, SPEC §6's number (train
+    protocol marked for bin), minutes per run."""
+    for seed, (test, train, wall) in enumerate([(0.5, 0.7, 600.0), (0.7, 0.9, 900.0)]):
+        make_run(tmp_path / "runs", "bin", "pear-irl", seed, [0.1, test])
+        d = tmp_path / "runs" / f"bin-pear-irl-s{seed}"
+        rows = [json.loads(line) for line in (d / "metrics.jsonl").read_text().splitlines()]
+        rows[-1].update(train_success=train, wall_time=wall)
+        (d / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    (row,) = summary(find_runs([tmp_path / "runs"]))
+    assert row["mean"] == pytest.approx(0.6) and row["train_mean"] == pytest.approx(0.8)
+    assert row["paper"] == 0.79 and row["paper_protocol"] == "train"
+    assert row["wall_time_s"] == pytest.approx(750.0) and row["wall_time_max_s"] == 900.0
+    line = markdown_table([row]).splitlines()[-1]
+    assert "0.60 (0.50–0.70)" in line and "| 0.80 |" in line and "0.79 †" in line and "12.5 (15.0)" in line
 
 
 def test_env_variants_are_separate_curves(tmp_path):

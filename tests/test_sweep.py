@@ -73,10 +73,10 @@ def test_local_pool_runs_jobs_in_parallel(tmp_path):
 
 def test_grid_and_seed_parsing(tmp_path):
     jobs = train_jobs(["maze", "pick"], ["pear-bc"], [0, 1], tmp_path, steps=10, demos="d/{env}.h5", sets=["a=1"])
-    assert [j.name for j in jobs] == ["maze-pear-bc-s0", "maze-pear-bc-s1", "pick-pear-bc-s0", "pick-pear-bc-s1"]
+    assert [j.name for j in jobs] == ["pear-bc-maze-s0", "pear-bc-maze-s1", "pear-bc-pick-s0", "pear-bc-pick-s1"]
     args = list(jobs[2].args)
     assert args[:3] == ["-m", "pear_cli", "train"] and args[args.index("--demos") + 1] == "d/pick.h5"
-    assert args[args.index("--out") + 1] == str(tmp_path.resolve() / "pick-pear-bc-s0") and "--resume" not in args
+    assert args[args.index("--out") + 1] == str(tmp_path.resolve() / "pear-bc-pick-s0") and "--resume" not in args
     assert parse_seeds("0-2,7") == [0, 1, 2, 7]
     with pytest.raises(UsageError):
         parse_seeds("a")
@@ -111,7 +111,7 @@ def assert_grid_done(out, summary):
         assert (run / MARKER).exists() and (run / "metrics.jsonl").exists() and (run / "config.json").exists()
         assert r["metrics"].get("final") is True and r["metrics"]["env_steps"] >= 50
     assert sorted(p.name for p in Path(out).iterdir()) == sorted(
-        f"{e}-{a}-s{s}" for e in ENVS for a in ALGOS for s in SEEDS)
+        f"{a}-{e}-s{s}" for e in ENVS for a in ALGOS for s in SEEDS)
 
 
 def _mtimes(out):

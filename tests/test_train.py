@@ -18,7 +18,7 @@ import torch
 from pear.buffers import mix
 from pear.presets import ALGOS, resolve
 from pear.regularizers import BCTerm, GAILTerm, MarginTerm
-from pear.trainer import CHECKPOINT, METRICS, Trainer
+from pear.trainer import CHECKPOINT, METRICS, PROVENANCE, Trainer
 from pear_cli.app import run as cli
 
 from pointmass import ENV, strip_timing, write_demos
@@ -127,6 +127,24 @@ def test_resume_after_interruption_equals_uninterrupted(algo, over, demos, tmp_p
     t = Trainer(cfg, tmp_path / "cut")
     assert t.resume()
     assert strip_timing(t.run()) == strip_timing(full)
+    # one provenance entry per start; only the session that finished the run has its end
+    starts = json.loads((tmp_path / "cut" / PROVENANCE).read_text())["starts"]
+    assert len(starts) == 2 and "finished" not in starts[0] and starts[1]["cpu_seconds"] > 0
+
+
+def test_run_folder_records_revision_versions_and_machine(demos, tmp_path):
+    import pear.provenance as prov
+    Trainer(_cfg("pear-bc", demos, threads=1), tmp_path / "run").run()
+    (entry,) = json.loads((tmp_path / "run" / PROVENANCE).read_text())["starts"]
+    assert entry["versions"]["torch"].split("+")[0] == torch.__version__.split("+")[0]
+    assert entry["versions"]["mujoco"] and entry["versions"]["gymnasium"] and entry["versions"]["pear-hrl"]
+    assert entry["machine"]["torch_threads"] == 1 and entry["machine"]["cpus"] == os.cpu_count()
+    assert entry["machine"]["cpu"] == prov.cpu_model() and entry["machine"]["cpu"]
+    git = prov.git_state()
+    assert entry["git"]["revision"] == git["revision"] and entry["git"]["dirty"] == git["dirty"]
+    if git["revision"] is not None:  # tests run from a checkout
+        assert len(git["revision"]) == 40 and isinstance(git["dirty"], bool)
+    assert entry["finished"] >= entry["started"] and entry["wall_time"] > 0
 
 
 def test_async_evaluation_equals_in_process(demos, tmp_path, monkeypatch):
