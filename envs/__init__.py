@@ -6,6 +6,7 @@ imports ``mujoco``. Use :func:`make` with a short name or a full id.
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 from dataclasses import dataclass
 
@@ -52,7 +53,14 @@ def resolve(name: str) -> EnvEntry:
 
 
 def make(name: str, **kwargs) -> gym.Env:
-    """Create an environment (unwrapped: the contract's own step/reset, no TimeLimit wrapper needed)."""
+    """Create an environment by short name or id (unwrapped: the contract's own step/reset, no TimeLimit
+    wrapper needed), or ``package.module:Class`` for a custom env with the same contract."""
+    if ":" in name:
+        module, _, cls = name.partition(":")
+        try:
+            return getattr(importlib.import_module(module), cls)(**kwargs)
+        except (ImportError, AttributeError) as exc:
+            raise UsageError(f"cannot load env {name!r}: {exc}") from exc
     return gym.make(resolve(name).env_id, disable_env_checker=True, **kwargs).unwrapped
 
 

@@ -26,9 +26,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-SPLITS: tuple[str, ...] = ("train", "valid", "test")
-POOL_SIZE = 300
-SPLIT_SIZE = 100
+from pear.splits import POOL_SIZE, SPLIT_SIZE, SPLITS
 # mj_getState spec stored as the "states" of a demo: everything needed to continue bit-exactly.
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 #: warnings MuJoCo raises before it resets a blown-up simulation

@@ -48,7 +48,7 @@ def bench_update(
 ) -> None:
     """Gradient updates/s of PEAR's SAC vs Stable-Baselines3's SAC.train(), same sizes, batch and threads."""
     os.environ.setdefault("OMP_NUM_THREADS", str(threads))
-    from pear.learn_bench import bench_update as run
+    from pear.workflows.benchmarks import bench_update as run
 
     try:
         widths = tuple(int(h) for h in hidden.split(","))
@@ -69,7 +69,7 @@ def bench_relabel(
 ) -> None:
     """Seconds per D_g re-population: lockstep batched relabeler vs per-candidate loop (same critic)."""
     os.environ.setdefault("OMP_NUM_THREADS", str(threads))
-    from pear.learn_bench import bench_relabel as run
+    from pear.workflows.benchmarks import bench_relabel as run
 
     demos = demos or Path("data") / f"{env}_demos.h5"
     if not demos.exists():

@@ -10,7 +10,7 @@ from rich.table import Table
 
 from pear.errors import PearError, UsageError
 
-from pear_cli.common import err_console, parse_sets, print_json, progress_bar
+from pear_cli.common import err_console, export_with_progress, parse_sets, print_json, progress_bar
 
 
 def register(app: typer.Typer) -> None:
@@ -33,9 +33,9 @@ def collect(
                                 "primary), lerobot (FILE_lerobot/), minari; exports are made once collection is done."),
 ) -> None:
     """Run the environment's scripted expert and write demonstrations (robomimic-layout HDF5)."""
-    import pear.collect
+    import pear.workflows.collect
     import pear.envs
-    from pear_cli.dataset import EXPORT_FORMATS, check_export_ready, export
+    from pear.data.formats import EXPORT_FORMATS, check_export_ready
 
     exports = [f.strip() for f in formats.split(",") if f.strip() and f.strip() != "hdf5"]
     for fmt in exports:
@@ -51,7 +51,7 @@ def collect(
         def on_progress(kept: int, attempts: int) -> None:
             bar.update(task, completed=kept, note=f"{attempts} attempts")
 
-        result = pear.collect.collect(entry.name, episodes, out, seed=seed, split=split, keep_failed=keep_failed,
+        result = pear.workflows.collect.collect(entry.name, episodes, out, seed=seed, split=split, keep_failed=keep_failed,
                                       resume=resume, overwrite=overwrite, env_kwargs=parse_sets(env_set),
                                       max_attempts=max_attempts, progress=on_progress)
     summary = result.to_dict()
@@ -65,7 +65,7 @@ def collect(
         err_console.print(table)
     if result.kept >= episodes:
         for fmt in exports:
-            done = export(out, fmt, overwrite=overwrite or resume, show_progress=not as_json)
+            done = export_with_progress(out, fmt, overwrite=overwrite or resume, show=not as_json)
             if not as_json:
                 err_console.print(f"{fmt}: {done['out']}")
     if result.kept < episodes:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+from pathlib import Path
 from typing import Any
 
 from rich.console import Console
@@ -55,3 +56,14 @@ def offscreen_gl() -> None:
     if "DISPLAY" not in os.environ:
         os.environ.setdefault("MUJOCO_GL", "osmesa")
         os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
+
+
+def export_with_progress(src: Path, fmt: str, out: Path | None = None, *, overwrite: bool = False,
+                         dataset_id: str | None = None, show: bool = True) -> dict:
+    """:func:`pear.data.formats.export` with a progress bar over episodes (``show``)."""
+    from pear.data.formats import default_export_out, export
+
+    with progress_bar(disable=not show) as bar:
+        task = bar.add_task(f"{fmt}: {out or default_export_out(src, fmt)}", total=None, note="")
+        return export(src, fmt, out, overwrite=overwrite, dataset_id=dataset_id,
+                      progress=lambda done, total: bar.update(task, completed=done, total=total, note="episodes"))

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
-import os
 from pathlib import Path
 from typing import Optional
 
@@ -11,7 +9,7 @@ import typer
 from rich.table import Table
 
 from pear.errors import DataError, UsageError
-from pear_cli.common import err_console, out_console, print_json, progress_bar
+from pear_cli.common import err_console, export_with_progress, out_console, print_json
 
 dataset_app = typer.Typer(help="Inspect, validate and convert demonstration datasets.", no_args_is_help=True)
 
@@ -70,49 +68,6 @@ def validate_cmd(
         raise DataError(f"{file}: {report.errors[0]} ({len(report.errors)} problem(s))")
 
 
-#: formats `convert` writes from an HDF5 demo file, with the default output beside it
-EXPORT_FORMATS = ("lerobot", "minari")
-
-
-def default_export_out(src: Path, fmt: str) -> Path:
-    """Where `convert`/`collect --format` put an export when --out is not given."""
-    if fmt == "lerobot":
-        return src.with_name(f"{src.stem}_lerobot")
-    if fmt == "minari":  # Minari's own datasets root, so that minari.load_dataset finds it as is
-        return Path(os.environ.get("MINARI_DATASETS_PATH", Path.home() / ".minari" / "datasets"))
-    return Path(str(src).rstrip("/") + ".h5")
-
-
-def check_export_ready(fmt: str) -> None:
-    """Fail before any long work if the library a format needs is missing."""
-    if fmt == "lerobot":
-        from pear.lerobot_io import lerobot_python
-        lerobot_python()
-    elif fmt == "minari" and importlib.util.find_spec("minari") is None:
-        raise UsageError("Minari export needs Minari: pip install 'pear-hrl[minari]'")
-
-
-def export(src: Path, fmt: str, out: Path | None = None, *, overwrite: bool = False, dataset_id: str | None = None,
-           show_progress: bool = True) -> dict:
-    """Convert between the HDF5 demo format and LeRobot / Minari; returns the converter's summary."""
-    out = out or default_export_out(src, fmt)
-    with progress_bar(disable=not show_progress) as bar:
-        task = bar.add_task(f"{fmt}: {out}", total=None, note="")
-
-        def progress(done: int, total: int) -> None:
-            bar.update(task, completed=done, total=total, note="episodes")
-
-        if fmt == "lerobot":
-            from pear.lerobot_io import export_lerobot
-            return export_lerobot(src, out, repo_id=dataset_id, overwrite=overwrite, progress=progress)
-        if fmt == "minari":
-            from pear.minari_io import export_minari
-            check_export_ready(fmt)
-            return export_minari(src, out, dataset_id=dataset_id, overwrite=overwrite, progress=progress)
-        from pear.lerobot_io import import_lerobot
-        return import_lerobot(src, out, repo_id=dataset_id, overwrite=overwrite, progress=progress)
-
-
 @dataset_app.command("convert")
 def convert(
     src: Path = typer.Argument(..., help="An HDF5 demo file (to lerobot / minari) or a LeRobot dataset folder "
@@ -130,6 +85,8 @@ def convert(
     LeRobot runs in its own Python >= 3.12 venv (scripts/install_lerobot.sh); Minari needs pear-hrl\\[minari].
     The target appears only when complete: an interrupted conversion leaves nothing there.
     """
+    from pear.data.formats import EXPORT_FORMATS
+
     if to not in (*EXPORT_FORMATS, "hdf5"):
         raise UsageError(f"--to must be lerobot, minari or hdf5, got {to!r}")
     if not src.exists():
@@ -137,7 +94,7 @@ def convert(
     if (to == "hdf5") != src.is_dir():
         raise UsageError(f"--to {to} reads {'a LeRobot dataset folder' if to == 'hdf5' else 'an HDF5 demo file'}, "
                          f"got {src}")
-    summary = export(src, to, out, overwrite=overwrite, dataset_id=dataset_id, show_progress=not as_json)
+    summary = export_with_progress(src, to, out, overwrite=overwrite, dataset_id=dataset_id, show=not as_json)
     if as_json:
         print_json(summary)
         return

@@ -23,7 +23,8 @@ def eval_run(
 ) -> None:
     """Deterministic actor on configurations of a split: success rate, and the mean distance between each
     proposed subgoal and the achieved goal c steps later (non-stationarity, hierarchical agents only)."""
-    from pear.trainer import evaluate, load_run
+    from pear.learn.evaluation import evaluate
+    from pear.learn.trainer import load_run
 
     if split not in ("train", "valid", "test"):
         raise UsageError(f"split must be train, valid or test, got {split!r}")

@@ -23,9 +23,10 @@ def relabel(
     """Relabel demos with the run's checkpoint (its relabel settings) and write D_g with the Q values used."""
     import numpy as np
 
-    from pear.agents import HierarchicalAgent
-    from pear.relabel import ScoreRecorder, build_subgoal_data, write_subgoal_file
-    from pear.trainer import CHECKPOINT, load_run
+    from pear.learn.agents import HierarchicalAgent
+    from pear.learn.relabel import ScoreRecorder, build_subgoal_data, write_subgoal_file
+    from pear.learn.run_folder import CHECKPOINT
+    from pear.learn.trainer import load_run
 
     if not demos.exists():
         raise UsageError(f"demo file not found: {demos}")

@@ -34,7 +34,7 @@ def report(
     training (paper Fig. 2)."""
     offscreen_gl()
     from pear.errors import UsageError
-    from pear.report import build_report, find_runs, markdown_table, subgoal_picture
+    from pear.workflows.report import build_report, find_runs, markdown_table, subgoal_picture
 
     try:
         steps = [int(s) for s in snapshot_steps.split(",")] if snapshot_steps.strip() else None

@@ -48,7 +48,7 @@ def sweep(
     is continued with `pear train --resume`. Each job's output goes to `<run>/sweep.log`. Exit code 1
     if any job failed.
     """
-    from pear.sweep import parse_seeds, run_local, run_ray, train_jobs
+    from pear.workflows.sweep import parse_seeds, run_local, run_ray, train_jobs
 
     if launcher not in ("local", "ray"):
         raise UsageError(f"--launcher must be local or ray, got {launcher!r}")

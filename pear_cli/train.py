@@ -12,7 +12,7 @@ from pear.errors import UsageError
 from pear_cli.common import err_console, out_console, parse_sets, print_json, progress_bar
 
 if TYPE_CHECKING:
-    from pear.presets import TrainConfig
+    from pear.learn.presets import TrainConfig
 
 
 def register(app: typer.Typer) -> None:
@@ -35,8 +35,9 @@ def train(
                                      "its value and what it does) and exit without training; with --json as JSON."),
 ) -> None:
     """Train with the one shared loop; writes config.json, metrics.jsonl and checkpoint.pt to the run folder."""
-    from pear.presets import resolve
-    from pear.trainer import CHECKPOINT, Trainer
+    from pear.learn.presets import resolve
+    from pear.learn.run_folder import CHECKPOINT
+    from pear.learn.trainer import Trainer
 
     overrides = parse_sets(sets)
     overrides["seed"] = seed

@@ -3,7 +3,7 @@
 # LeRobot dataset back with `--to hdf5`) in a second virtual environment, .venv-lerobot.
 #
 # Why a second venv: LeRobot 0.5+ needs Python >= 3.12 and pins torch < 2.12, while the project's own venv is
-# Python 3.11 with torch 2.13 (CPU). The export runs `python -m pear.lerobot_io` in this venv, which holds
+# Python 3.11 with torch 2.13 (CPU). The export runs `python -m pear.data.lerobot` in this venv, which holds
 # LeRobot's real writer and loader plus this project installed with --no-deps (so that the demo files are read
 # by the project's one reader, pear.data.hdf5, needing only h5py and numpy). The main venv never imports LeRobot.
 #
@@ -37,4 +37,4 @@ pip_quiet() { local log; log=$("$VENV/bin/python" -m pip install -q "$@" 2>&1) |
 pip_quiet --upgrade pip
 pip_quiet "$LEROBOT_SPEC" h5py
 pip_quiet --no-deps -e .
-"$VENV/bin/python" -c "import lerobot, h5py, pear.lerobot_io; print('lerobot venv:', '$VENV', '| lerobot', lerobot.__version__)"
+"$VENV/bin/python" -c "import lerobot, h5py, pear.data.lerobot; print('lerobot venv:', '$VENV', '| lerobot', lerobot.__version__)"

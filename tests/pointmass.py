@@ -14,7 +14,6 @@ import numpy as np
 from gymnasium import spaces
 
 from pear.data.hdf5 import DemoWriter, Episode
-from pear.trainer import TIMING_KEYS
 
 
 class PointMassEnv(gym.Env):
@@ -99,6 +98,8 @@ def write_demos(path: Path, n: int = 20) -> Path:
 
 
 ENV = "pointmass:PointMassEnv"
+#: metrics that legitimately differ between otherwise identical runs
+TIMING_KEYS = ("wall_time", "relabel_time")
 
 
 def strip_timing(rows: list[dict]) -> list[dict]:

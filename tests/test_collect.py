@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import pear.envs
-from pear.collect import collect
+from pear.workflows.collect import collect
 from pear.data.hdf5 import OBS_KEYS, read_demos, validate
 from pear_cli.app import run
 

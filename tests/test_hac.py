@@ -7,8 +7,9 @@ import pytest
 import torch
 
 from pear.errors import UsageError
-from pear.presets import resolve
-from pear.trainer import Trainer, rollout
+from pear.learn.presets import resolve
+from pear.learn.evaluation import rollout
+from pear.learn.trainer import Trainer
 
 from pointmass import ENV, strip_timing
 

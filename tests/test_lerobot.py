@@ -17,7 +17,7 @@ import pytest
 import pear.envs
 from pear.data.hdf5 import OBS_KEYS, DemoWriter, read_demos, read_env_args, validate
 from pear.errors import UsageError
-from pear.lerobot_io import FEATURES, lerobot_python
+from pear.data.lerobot import FEATURES, lerobot_python
 
 try:
     LEROBOT_PY = lerobot_python()

@@ -1,4 +1,4 @@
-"""RAPS primitives (pear/primitives.py): the wrapper keeps the goal-env contract, the primitives do what
+"""RAPS primitives (envs/primitives.py): the wrapper keeps the goal-env contract, the primitives do what
 they say on pick, maze and kitchen, episodes keep the underlying step budget, and `raps` trains."""
 
 from __future__ import annotations
@@ -9,9 +9,10 @@ from gymnasium.utils.env_checker import check_env
 
 import pear.envs
 from pear.errors import UsageError
-from pear.presets import resolve
-from pear.primitives import PrimitiveEnv
-from pear.trainer import Trainer, evaluate
+from pear.learn.presets import resolve
+from pear.envs.primitives import PrimitiveEnv
+from pear.learn.evaluation import evaluate
+from pear.learn.trainer import Trainer
 from pear_cli.app import run as cli
 
 #: how close a go-to must bring the gripper to its target (m)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pear.errors import UsageError
-from pear.relabel import (DemoArrays, ScoreRecorder, adaptive_subgoals, adaptive_subgoals_many, build_subgoal_data,
+from pear.learn.relabel import (DemoArrays, ScoreRecorder, adaptive_subgoals, adaptive_subgoals_many, build_subgoal_data,
                           fixed_window_subgoals)
 
 
@@ -130,7 +130,7 @@ def test_subgoal_rows():
 def test_demo_tail_cuts_after_first_success():
     from types import SimpleNamespace
 
-    from pear.agents import demo_arrays
+    from pear.learn.agents import demo_arrays
     n = 8
     obs = {k: np.arange(n, dtype=float)[:, None] for k in ("observation", "achieved_goal", "desired_goal")}
     nxt = {k: v + 1 for k, v in obs.items()}

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from pear.errors import UsageError
-from pear.presets import resolve
-from pear.report import bootstrap_ci, find_runs, iqm, markdown_table, summary
+from pear.learn.presets import resolve
+from pear.workflows.report import bootstrap_ci, find_runs, iqm, markdown_table, summary
 from pear_cli.app import run
 
 

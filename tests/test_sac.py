@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import torch
 
-from pear.buffers import HERBuffer, TransitionSet, mix
-from pear.normalizer import Normalizer
-from pear.regularizers import BCTerm, GAILTerm, MarginTerm
-from pear.sac import SAC, Actor, SACConfig, TwinQ, forward_frozen, mlp
+from pear.learn.buffers import HERBuffer, TransitionSet, mix
+from pear.learn.normalizer import Normalizer
+from pear.learn.regularizers import BCTerm, GAILTerm, MarginTerm
+from pear.learn.sac import SAC, Actor, SACConfig, TwinQ, forward_frozen, mlp
 
 torch.set_num_threads(1)
 
@@ -210,7 +210,7 @@ def test_q_filter_keeps_only_rows_where_expert_beats_policy():
     sac = SAC(3, 2, SACConfig(hidden=(16,)))
     term = BCTerm(psi=1.0, q_filter=True)
     batch = _batch(64, obs=3)
-    from pear.sac import UpdateContext
+    from pear.learn.sac import UpdateContext
     q = torch.stack([torch.arange(64.0), torch.arange(64.0)])
     ctx = UpdateContext(sac, batch, q, torch.zeros(64, 2), torch.zeros(64, 2), torch.zeros(64), torch.full((64,), 31.5))
     _, logs = term.loss(ctx)
@@ -252,7 +252,7 @@ def test_buffer_bonus_is_added_whatever_the_goal():
 
 def test_cpu_preset_uses_bf16_only_where_the_cpu_has_it(monkeypatch):
     """bf16 "auto" in the cpu preset resolves to the CPU's native support; paper stays fp32; --set wins."""
-    import pear.presets as presets
+    import pear.learn.presets as presets
     for native in (True, False):
         monkeypatch.setattr(presets, "native_bf16", lambda: native)
         assert presets.resolve("pear-bc", "pick", "cpu").bf16 is native
@@ -262,7 +262,7 @@ def test_cpu_preset_uses_bf16_only_where_the_cpu_has_it(monkeypatch):
 
 
 def test_cpu_pick_settings_of_the_gail_term_apply_to_irl_runs_only():
-    import pear.presets as presets
+    import pear.learn.presets as presets
     irl, bc = presets.resolve("pear-irl", "pick", "cpu"), presets.resolve("pear-bc", "pick", "cpu")
     assert (irl.norm_inputs, irl.gan_beta1, irl.expert_fraction) == ("demos", 0.5, 0.5)
     assert (bc.norm_inputs, bc.gan_beta1, bc.expert_fraction, bc.rl_scale) == ("all", 0.9, 0.125, 0.001)

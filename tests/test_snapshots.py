@@ -10,9 +10,11 @@ import pytest
 import torch
 
 from pear.errors import UsageError
-from pear.presets import resolve
-from pear.report import choose_snapshots
-from pear.trainer import SNAPSHOTS, Trainer, evaluate, list_snapshots, load_snapshot
+from pear.learn.presets import resolve
+from pear.workflows.report import choose_snapshots
+from pear.learn.evaluation import evaluate
+from pear.learn.run_folder import SNAPSHOTS, list_snapshots, load_snapshot
+from pear.learn.trainer import Trainer
 
 from pointmass import ENV, strip_timing, write_demos
 

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from pear.collect import collect
+from pear.workflows.collect import collect
 from pear.errors import UsageError
-from pear.sweep import LOCK, MARKER, Job, job_state, parse_seeds, run_job, run_local, train_jobs
+from pear.workflows.sweep import LOCK, MARKER, Job, job_state, parse_seeds, run_job, run_local, train_jobs
 
 ENVS, ALGOS, SEEDS = ("pick", "bin"), ("pear-bc", "pear-irl"), (0, 1)
 SMOKE = ["--steps", "50", "--set", "eval_episodes=1", "--set", "eval_train_episodes=1", "--set",

@@ -15,10 +15,11 @@ import numpy as np
 import pytest
 import torch
 
-from pear.buffers import mix
-from pear.presets import ALGOS, resolve
-from pear.regularizers import BCTerm, GAILTerm, MarginTerm
-from pear.trainer import CHECKPOINT, METRICS, PROVENANCE, Trainer
+from pear.learn.buffers import mix
+from pear.learn.presets import ALGOS, resolve
+from pear.learn.regularizers import BCTerm, GAILTerm, MarginTerm
+from pear.learn.run_folder import CHECKPOINT, METRICS, PROVENANCE
+from pear.learn.trainer import Trainer
 from pear_cli.app import run as cli
 
 from pointmass import ENV, strip_timing, write_demos
@@ -133,7 +134,7 @@ def test_resume_after_interruption_equals_uninterrupted(algo, over, demos, tmp_p
 
 
 def test_run_folder_records_revision_versions_and_machine(demos, tmp_path):
-    import pear.provenance as prov
+    import pear.learn.provenance as prov
     Trainer(_cfg("pear-bc", demos, threads=1), tmp_path / "run").run()
     (entry,) = json.loads((tmp_path / "run" / PROVENANCE).read_text())["starts"]
     assert entry["versions"]["torch"].split("+")[0] == torch.__version__.split("+")[0]
@@ -149,10 +150,10 @@ def test_run_folder_records_revision_versions_and_machine(demos, tmp_path):
 
 def test_async_evaluation_equals_in_process(demos, tmp_path, monkeypatch):
     """Grid evaluations in forked children (the default) give the in-process evaluations' metrics."""
-    import pear.trainer
+    import pear.learn.trainer
     forks = []
-    real = pear.trainer.ForkedCall.__init__
-    monkeypatch.setattr(pear.trainer.ForkedCall, "__init__", lambda self, fn: forks.append(1) or real(self, fn))
+    real = pear.learn.forked.ForkedCall.__init__
+    monkeypatch.setattr(pear.learn.forked.ForkedCall, "__init__", lambda self, fn: forks.append(1) or real(self, fn))
     forked = Trainer(_cfg("pear-irl", demos), tmp_path / "forked").run()
     here = Trainer(_cfg("pear-irl", demos, eval_async=False), tmp_path / "here").run()
     assert len(forks) == 2  # the grid rows at 0 and 150; the final one is evaluated in the trainer
@@ -235,7 +236,8 @@ def test_resume_after_kill_9_equals_uninterrupted(demos, tmp_path):
 
 
 def test_checkpoint_load_reproduces_policy(demos, tmp_path):
-    from pear.trainer import evaluate, load_run
+    from pear.learn.evaluation import evaluate
+    from pear.learn.trainer import load_run
     trainer = Trainer(_cfg("pear-irl", demos), tmp_path / "r")
     trainer.run()
     loaded, _ = load_run(tmp_path / "r")
@@ -299,16 +301,17 @@ def test_learning_signal_flat_her(tmp_path):
 
 def test_training_env_takes_the_demo_files_env_options(tmp_path):
     """Demos collected with env options (maze goal_mode=fixed) train and evaluate on that same env."""
-    from pear.collect import collect
+    from pear.workflows.collect import collect
     from pear.errors import UsageError
-    from pear.trainer import demo_env_kwargs, make_env
+    import pear.envs
+    from pear.learn.trainer import demo_env_kwargs
 
     path = tmp_path / "maze_fixed.h5"
     collect("maze", 1, path, env_kwargs={"goal_mode": "fixed"})
     cfg = resolve("pear-bc", "maze", overrides={"demos": str(path)})
     kwargs = demo_env_kwargs(cfg)
     assert kwargs == {"goal_mode": "fixed"}
-    assert make_env(cfg.env, kwargs).goal_mode == "fixed"
+    assert pear.envs.make(cfg.env, **kwargs).goal_mode == "fixed"
     with pytest.raises(UsageError, match="holds demos of env 'maze'"):
         demo_env_kwargs(resolve("pear-bc", "pick", overrides={"demos": str(path)}))
 
@@ -317,7 +320,7 @@ def test_training_env_takes_the_demo_files_env_options(tmp_path):
 def test_augment_reflect_mirrors_maze_rows_and_needs_an_env_that_can(demos, tmp_path, augment, n_maps):
     """augment=reflect/dihedral: the maze levels train on mirrored (and transposed) rows (same rewards: the
     maps keep distances); an env without reflect() is a usage error."""
-    from pear.collect import collect
+    from pear.workflows.collect import collect
     from pear.errors import UsageError
 
     with pytest.raises(UsageError, match="reflect"):
@@ -351,7 +354,7 @@ def test_augment_reflect_mirrors_maze_rows_and_needs_an_env_that_can(demos, tmp_
 def test_relative_subgoals_are_offsets_from_the_achieved_goal(demos, tmp_path):
     """subgoal_range r: a proposal is the achieved goal + r * u (clipped to the goal box), D_g's expert actions
     are the expert subgoals' offsets / r, and augmentation maps them as the difference of two mapped points."""
-    from pear.collect import collect
+    from pear.workflows.collect import collect
     from pear.errors import UsageError
 
     with pytest.raises(UsageError, match="subgoal_range"):
@@ -385,7 +388,7 @@ def test_relative_subgoals_are_offsets_from_the_achieved_goal(demos, tmp_path):
 def test_fresh_training_configurations(demos, tmp_path):
     """train_configs=fresh: maze training episodes run on new layouts (the env's last reset was an explicit
     configuration), the same seed gives the same metrics; an env that cannot draw them is a usage error."""
-    from pear.collect import collect
+    from pear.workflows.collect import collect
     from pear.errors import UsageError
 
     with pytest.raises(UsageError, match="fresh"):

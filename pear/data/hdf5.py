@@ -27,10 +27,10 @@ import h5py
 import numpy as np
 
 from pear.errors import DataError, UsageError
+from pear.splits import SPLITS
 
 FORMAT_VERSION = 1
 OBS_KEYS = ("observation", "achieved_goal", "desired_goal")
-SPLITS = ("train", "valid", "test")
 
 
 @dataclass

@@ -6,8 +6,8 @@ trained by the project's BCTerm or GAILTerm alone on batches of expert rows; squ
 deterministic action on the held-out last 10 demos. ``--norm-from RUN`` normalises with a hierarchical
 run's low-level normaliser instead (its statistics include the online states, as in training). Usage:
 
-    python bench/il_precision.py data/pick_demos.h5 --c 7 --updates 3000 --batch 32 --gp 0 10 --beta1 0.9 0.5
-    python bench/il_precision.py data/pick_demos.h5 --norm-from runs/diag-pick-irl-prev-s0 --gp 0
+    python diagnostics/il_precision.py data/pick_demos.h5 --c 7 --updates 3000 --batch 32 --gp 0 10 --beta1 0.9 0.5
+    python diagnostics/il_precision.py data/pick_demos.h5 --norm-from runs/diag-pick-irl-prev-s0 --gp 0
 """
 
 from __future__ import annotations
@@ -20,10 +20,10 @@ import numpy as np
 import torch
 
 from pear.data.hdf5 import read_demos
-from pear.regularizers import BCTerm, GAILTerm
-from pear.relabel import DemoArrays
-from pear.run_files import CHECKPOINT
-from pear.sac import Actor
+from pear.learn.regularizers import BCTerm, GAILTerm
+from pear.learn.relabel import DemoArrays
+from pear.learn.run_folder import CHECKPOINT
+from pear.learn.sac import Actor
 
 
 def rows(demos: list[DemoArrays], c: int) -> tuple[np.ndarray, np.ndarray]:

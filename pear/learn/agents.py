@@ -17,14 +17,14 @@ import numpy as np
 import torch
 from torch import nn
 
-from pear.buffers import HERBuffer, TransitionSet, mix
+from pear.learn.buffers import HERBuffer, TransitionSet, mix
 from pear.errors import UsageError
-from pear.normalizer import Normalizer
-from pear.presets import TrainConfig
-from pear.regularizers import GAILTerm, MarginTerm, make_terms
-from pear.relabel import (DemoArrays, ManyScore, SubgoalData, adaptive_subgoals, adaptive_subgoals_many,
+from pear.learn.normalizer import Normalizer
+from pear.learn.presets import TrainConfig
+from pear.learn.regularizers import GAILTerm, MarginTerm, make_terms
+from pear.learn.relabel import (DemoArrays, ManyScore, SubgoalData, adaptive_subgoals, adaptive_subgoals_many,
                           build_subgoal_data, fixed_window_subgoals)
-from pear.sac import SAC, SACConfig
+from pear.learn.sac import SAC, SACConfig
 
 
 @dataclass
@@ -453,7 +453,7 @@ class HierarchicalAgent(_AgentBase):
 
     def subgoal_scorer(self) -> ManyScore:
         """score_many([(demo, init, candidates), ...]): min twin Q_L(s_init, ag(s_i), a_i) of every request
-        in one actor call and one critic call (see :func:`pear.relabel.adaptive_subgoals_many`).
+        in one actor call and one critic call (see :func:`pear.learn.relabel.adaptive_subgoals_many`).
 
         ``relabel_action="prev"``: a_i = pi_L(s_{i-1}, s_i) (paper), computed for all demos at once up
         front; ``"init"``: a_i = pi_L(s_init, s_i) (authors' code), computed with the scores.

@@ -10,8 +10,9 @@ from typing import Any, Callable
 import numpy as np
 
 import pear.envs
-from pear.data.hdf5 import OBS_KEYS, SPLITS, DemoWriter, Episode
+from pear.data.hdf5 import OBS_KEYS, DemoWriter, Episode
 from pear.errors import Interrupted, UsageError
+from pear.splits import SPLITS
 from pear.experts import Expert, make_expert
 
 

@@ -81,5 +81,5 @@ def record(threads: int) -> dict[str, Any]:
 
 
 def _bf16() -> bool:
-    from pear.sac import native_bf16
+    from pear.learn.sac import native_bf16
     return native_bf16()

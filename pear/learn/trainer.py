@@ -1,6 +1,6 @@
 """The one environment loop shared by every algorithm: collect an episode, update, re-populate, evaluate.
 
-A run folder holds ``config.json`` (the resolved :class:`~pear.presets.TrainConfig`), ``metrics.jsonl``
+A run folder holds ``config.json`` (the resolved :class:`~pear.learn.presets.TrainConfig`), ``metrics.jsonl``
 (one row per point of the evaluation grid) and ``checkpoint.pt`` (agent, buffers, RNG states, counters),
 written atomically at every evaluation, and (``snapshots``) ``snapshots/step_<env_steps>.pt``, the
 weights-only policy of every evaluation, so pictures can show how the policy changed over training.
@@ -12,13 +12,9 @@ and ``resume`` after a kill gives the uninterrupted run's. Evaluation has no sid
 
 from __future__ import annotations
 
-import importlib
 import json
 import os
 import resource
-import select
-import signal
-import sys
 import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -26,29 +22,20 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import torch
 
-from pear import provenance
-from pear.agents import EnvSpec, demo_arrays, make_agent
-from pear.errors import DataError, PearError, UsageError
-from pear.presets import TrainConfig
-from pear.relabel import DemoArrays
-from pear.run_files import CHECKPOINT, CONFIG, ENV_FILE, METRICS, PROVENANCE, SNAPSHOTS  # noqa: F401 (re-exported)
+import pear.envs
+from pear.errors import DataError, UsageError
+from pear.learn import provenance
+from pear.learn.agents import EnvSpec, demo_arrays, make_agent
+from pear.learn.evaluation import evaluate, rollout
+from pear.learn.forked import ForkedCall
+from pear.learn.presets import TrainConfig
+from pear.learn.relabel import DemoArrays
+from pear.learn.run_folder import (CHECKPOINT, CONFIG, ENV_FILE, METRICS, add_provenance, atomic_save,
+                                   atomic_write_text, snapshot_path, write_metrics)
+from pear.splits import SPLIT_SIZE
 
-#: metrics that legitimately differ between otherwise identical runs
-TIMING_KEYS = ("wall_time", "relabel_time", "steps_per_s")
 #: the fields of a metrics row that its evaluation fills in
 EVAL_KEYS = ("test_success", "test_episodes", "train_success", "nonstationarity")
-
-
-def make_env(name: str, kwargs: dict[str, Any] | None = None):
-    """A registered env by short name or id, or ``package.module:Class`` for a custom one."""
-    if ":" in name:
-        module, _, cls = name.partition(":")
-        try:
-            return getattr(importlib.import_module(module), cls)(**(kwargs or {}))
-        except (ImportError, AttributeError) as exc:
-            raise UsageError(f"cannot load env {name!r}: {exc}") from exc
-    import pear.envs
-    return pear.envs.make(name, **(kwargs or {}))
 
 
 def demo_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
@@ -56,7 +43,6 @@ def demo_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     training and evaluation run the environment the demos came from; {} without a demo file."""
     if not cfg.demos or not Path(cfg.demos).exists() or ":" in cfg.env:
         return {}
-    import pear.envs
     from pear.data.hdf5 import read_env_args
     args = read_env_args(cfg.demos)
     name = args.get("env_name")
@@ -80,132 +66,8 @@ def load_demos(cfg: TrainConfig) -> list[DemoArrays]:
     return demos
 
 
-def rollout(env, agent, split: str, index: int, deterministic: bool, learn: bool,
-            config: np.ndarray | None = None) -> tuple[bool, float, int]:
-    """One episode on configuration (split, index), or on an explicit ``config``: (final success,
-    non-stationarity, env steps)."""
-    obs, _ = env.reset(options={"split": split, "index": int(index)} if config is None else {"config": config})
-    agent.reset(obs)
-    steps, terminated, truncated = 0, False, False
-    while not (terminated or truncated):
-        action = agent.act(obs, deterministic)
-        next_obs, _, terminated, truncated, info = env.step(action)
-        agent.observe(obs, action, next_obs, terminated, truncated, learn=learn)
-        obs = next_obs
-        steps += int(info.get("env_steps", 1))  # a primitive (raps) reports the env steps it took
-    agent.end_episode(learn=learn)
-    success = bool(env.success(obs["achieved_goal"], obs["desired_goal"]))
-    ns = agent.episode_nonstationarity() if hasattr(agent, "episode_nonstationarity") else float("nan")
-    return success, ns, steps
-
-
-def evaluate(env, agent, split: str = "test", episodes: int = 100) -> dict[str, float]:
-    """Success rate with the deterministic actor on configurations 0..episodes-1 of ``split``."""
-    results = [rollout(env, agent, split, i, deterministic=True, learn=False) for i in range(episodes)]
-    succ = [r[0] for r in results]
-    ns = [r[1] for r in results if not np.isnan(r[1])]
-    return {"success": float(np.mean(succ)), "nonstationarity": float(np.mean(ns)) if ns else None,
-            "episodes": episodes}
-
-
-def _atomic_save(obj: Any, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
-
-
-def list_snapshots(run: str | os.PathLike) -> list[tuple[int, Path]]:
-    """(env steps, path) of a run folder's policy snapshots, by env steps; [] for a run without any."""
-    found = []
-    for path in (Path(run) / SNAPSHOTS).glob("step_*.pt"):
-        digits = path.stem[len("step_"):]
-        if digits.isdigit():
-            found.append((int(digits), path))
-    return sorted(found)
-
-
-def load_snapshot(path: str | os.PathLike) -> dict[str, Any]:
-    """A snapshot written by :class:`Trainer`: ``env_steps``, ``step`` (grid point) and ``policy`` (for
-    the agent's ``load_policy_state``)."""
-    try:
-        return torch.load(path, weights_only=True)
-    except Exception as exc:
-        raise DataError(f"cannot read policy snapshot {path}: {exc}") from exc
-
-
-class ForkedCall:
-    """``fn()`` in a forked child process, whose copy of the parent (agent and eval env included) is frozen
-    at the fork: the parent trains on while the child evaluates on the other core, and the result, sent
-    back as JSON, is what ``fn()`` would have returned in the parent at that moment. Linux only (fork with
-    torch's thread pools is not safe on macOS, and Windows has no fork)."""
-
-    available = sys.platform.startswith("linux")
-
-    def __init__(self, fn: Callable[[], dict[str, Any]]) -> None:
-        read, write = os.pipe()
-        parent = os.getpid()
-        self.pid = os.fork()
-        if self.pid == 0:  # the child: never returns into the caller
-            status = 1
-            try:
-                os.close(read)
-                _die_with(parent)
-                # lowest priority: the child takes the cycles the trainer leaves idle (env steps, acting), never
-                # a core from its thread team (a team with a preempted thread stalls at every barrier)
-                os.nice(19)
-                torch.set_num_threads(1)
-                payload, status = json.dumps({"result": fn()}), 0
-            except BaseException as exc:  # reported to the parent, which raises it
-                payload = json.dumps({"error": f"{type(exc).__name__}: {exc}"})
-            finally:
-                try:
-                    with os.fdopen(write, "w") as f:
-                        f.write(payload)
-                finally:
-                    os._exit(status)
-        os.close(write)
-        self._read: int | None = read
-
-    def done(self) -> bool:
-        """The child has sent its result (or died): :meth:`result` will not block."""
-        return bool(select.select([self._read], [], [], 0)[0])
-
-    def result(self) -> dict[str, Any]:
-        """Wait for the child; its result, or PearError with its error."""
-        with os.fdopen(self._read, "r") as f:
-            data = f.read()
-        self._read = None
-        os.waitpid(self.pid, 0)
-        msg = json.loads(data) if data else {"error": "the evaluation process died without a result"}
-        if "error" in msg:
-            raise PearError(f"evaluation process failed: {msg['error']}")
-        return msg["result"]
-
-    def cancel(self) -> None:
-        """Kill and reap the child (the parent is stopping)."""
-        if self._read is not None:
-            os.kill(self.pid, signal.SIGKILL)
-            os.waitpid(self.pid, 0)
-            os.close(self._read)
-            self._read = None
-
-
-def _die_with(parent: int) -> None:
-    """Make this child get SIGKILL when its parent dies (a killed run leaves no evaluation running)."""
-    import ctypes
-    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    if os.getppid() != parent:  # the parent died before prctl took effect
-        os._exit(1)
-
-
 def _no_nan(row: dict[str, Any]) -> dict[str, Any]:
     return {k: None if isinstance(v, float) and np.isnan(v) else v for k, v in row.items()}
-
-
-def _write_metrics(path: Path, rows: Sequence[dict]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text("".join(json.dumps(r) + "\n" for r in rows))
-    os.replace(tmp, path)
 
 
 class Trainer:
@@ -218,11 +80,11 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         self.env_kwargs = env_kwargs = demo_env_kwargs(cfg) if env_factory is None else {}
-        factory = env_factory or (lambda: make_env(cfg.env, env_kwargs))
+        factory = env_factory or (lambda: pear.envs.make(cfg.env, **env_kwargs))
         if cfg.primitives:  # raps: one agent step is one primitive, in training and evaluation
             if cfg.il != "none":
                 raise UsageError("primitives: demo actions are env actions, not primitives; use il=none")
-            from pear.primitives import PrimitiveEnv
+            from pear.envs.primitives import PrimitiveEnv
             make_base = factory
             factory = lambda: PrimitiveEnv(make_base(), max_steps=cfg.c or None)
         self.env, self.eval_env = factory(), factory()
@@ -264,32 +126,16 @@ class Trainer:
         """After an evaluation: its policy snapshot first (so no checkpoint lacks its snapshots; a run cut
         in between rewrites the same file on resume), then checkpoint and metrics."""
         if self.cfg.snapshots:
-            (self.out / SNAPSHOTS).mkdir(exist_ok=True)
+            path = snapshot_path(self.out, self.env_steps)
+            path.parent.mkdir(exist_ok=True)
             snap = {"env_steps": self.env_steps, "step": self.metrics[-1]["step"], "policy": self.agent.policy_state()}
-            _atomic_save(snap, self.out / SNAPSHOTS / f"step_{self.env_steps:08d}.pt")
-        _atomic_save(self.state_dict(), self.out / CHECKPOINT)
+            atomic_save(snap, path)
+        atomic_save(self.state_dict(), self.out / CHECKPOINT)
         self._write_metrics()
-
-    def _provenance(self, entry: dict[str, Any], update: bool = False) -> None:
-        """Append a start's entry to ``provenance.json`` (or, ``update``, add fields to the last one)."""
-        path = self.out / PROVENANCE
-        starts: list[dict[str, Any]] = []
-        if path.exists():
-            try:
-                starts = json.loads(path.read_text())["starts"]
-            except (ValueError, KeyError, TypeError) as exc:
-                raise DataError(f"cannot read {path}: {exc}") from exc
-        if update and starts:
-            starts[-1].update(entry)
-        else:
-            starts.append(entry)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps({"starts": starts}, indent=1) + "\n")
-        os.replace(tmp, path)
 
     def _write_metrics(self) -> None:
         """The finished rows only: a row awaiting its evaluation is in the checkpoint, not in the file."""
-        _write_metrics(self.out / METRICS, self.metrics[:-1] if self.pending_eval else self.metrics)
+        write_metrics(self.out / METRICS, self.metrics[:-1] if self.pending_eval else self.metrics)
 
     def resume(self) -> bool:
         """Load the run folder's checkpoint if there is one (config must match); False otherwise."""
@@ -356,9 +202,9 @@ class Trainer:
         complete: at once when evaluating in-process, when the child reports with ``eval_async``."""
         cfg = self.cfg
         self.out.mkdir(parents=True, exist_ok=True)
-        (self.out / CONFIG).write_text(cfg.to_json())
-        (self.out / ENV_FILE).write_text(json.dumps({"env": cfg.env, "env_kwargs": self.env_kwargs}, sort_keys=True))
-        self._provenance(provenance.record(cfg.threads))
+        atomic_write_text(self.out / CONFIG, cfg.to_json())
+        atomic_write_text(self.out / ENV_FILE, json.dumps({"env": cfg.env, "env_kwargs": self.env_kwargs}, sort_keys=True))
+        add_provenance(self.out, provenance.record(cfg.threads))
         t0 = time.perf_counter() - self.wall
         if self.pending_eval:  # resumed from a checkpoint written while its row's evaluation ran
             self._start_eval()
@@ -392,7 +238,7 @@ class Trainer:
             if cfg.train_configs == "fresh":
                 index, config = -1, self.env.unwrapped.sample_training_config(self.rng)
             else:
-                index, config = self.rng.integers(100), None
+                index, config = self.rng.integers(SPLIT_SIZE), None
             success, ns, steps = rollout(self.env, self.agent, "train", index, deterministic=False, learn=True,
                                          config=config)
             self.env_steps += steps
@@ -413,8 +259,9 @@ class Trainer:
             self.wall = time.perf_counter() - t0
             self.save()
             usage = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-            self._provenance({"finished": provenance.now(), "wall_time": round(self.wall, 2),
-                              "cpu_seconds": round(sum(u.ru_utime + u.ru_stime for u in usage), 1)}, update=True)
+            add_provenance(self.out, {"finished": provenance.now(), "wall_time": round(self.wall, 2),
+                                      "cpu_seconds": round(sum(u.ru_utime + u.ru_stime for u in usage), 1)},
+                           update=True)
             if progress:
                 progress(self.env_steps, row)
 

@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
 from pear.errors import Interrupted, UsageError
-from pear.run_files import METRICS
+from pear.learn.run_folder import METRICS
 
 MARKER = "sweep_done.json"
 LOG = "sweep.log"

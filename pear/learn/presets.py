@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from pear.errors import UsageError
-from pear.sac import SACConfig, native_bf16
+from pear.learn.sac import SACConfig, native_bf16
 
 
 def _f(default: Any, help: str) -> Any:
@@ -46,7 +46,7 @@ class TrainConfig:
     levels: int = _f(2, "1 = flat agent, 2 = hierarchical (high level proposes a subgoal every c steps)")
     c: int = _f(0, "high-level period in env steps; 0 = the environment's c")
     primitives: bool = _f(False, "RAPS: one agent step is one parameterised primitive (go-to, open, close, ...) run "
-                          "in closed loop for at most c env steps (pear/primitives.py); needs il=none")
+                          "in closed loop for at most c env steps (pear/envs/primitives.py: envs/primitives.py); needs il=none")
     # --- SAC (both levels)
     hidden: tuple[int, ...] = _f((256, 256), "hidden widths of actors, critics and discriminators")
     lr: float = _f(1e-3, "Adam learning rate")
@@ -177,7 +177,7 @@ ALGOS: dict[str, dict[str, Any]] = {
     # No absorbing states: every episode of these goal envs ends by truncation, which bootstraps (mask 1)
     "dac": {"levels": 1, "il": "irl", "relabel": "none", "margin": False, "reward_source": "discriminator",
             "her_k": 0, "expert_fraction": 0.5, "disc_gp": 0.01},
-    # Dalal et al. 2021: flat SAC (+HER) whose actions are parameterised primitives (pear/primitives.py); no rope
+    # Dalal et al. 2021: flat SAC (+HER) whose actions are parameterised primitives (pear/envs/primitives.py: envs/primitives.py); no rope
     "raps": {"levels": 1, "il": "none", "relabel": "none", "margin": False, "primitives": True},
 }
 

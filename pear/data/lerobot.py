@@ -4,7 +4,7 @@ LeRobot 0.5+ needs Python >= 3.12 and its own torch, so it lives in a second ven
 ``scripts/install_lerobot.sh`` (``.venv-lerobot``: lerobot[dataset] 0.6.1, h5py, and this project installed
 with ``--no-deps``). :func:`export_lerobot` and :func:`import_lerobot` run in the project's interpreter: they
 find LeRobot's interpreter (:func:`lerobot_python`), work out what needs the simulator (control rate, task
-sentence) and run ``python -m pear.lerobot_io write|read`` there. That worker reads and writes demo files
+sentence) and run ``python -m pear.data.lerobot write|read`` there. That worker reads and writes demo files
 with the project's one reader and writer (:mod:`pear.data.hdf5`) and talks to LeRobot. Nothing here
 imports LeRobot or MuJoCo at module level, so the module imports in both interpreters.
 
@@ -53,9 +53,8 @@ from pear.errors import DataError, Interrupted, PearError, UsageError
 
 VENV = ".venv-lerobot"
 PEAR_META = "pear.json"
-#: policy-facing features (the issue's names) and PEAR's extras
+#: policy-facing features, in LeRobot's column naming
 FEATURES = ("observation.state", "observation.goal", "action", "next.reward", "next.done", "next.success")
-EXTRAS = ("pear.achieved_goal", "pear.sim_state")
 Progress = Callable[[int, int], None]
 
 
@@ -130,7 +129,7 @@ def _check_target(out: Path, overwrite: bool) -> None:
 def _run_worker(argv: list[str], progress: Progress | None) -> dict[str, Any]:
     """Run the worker in LeRobot's interpreter; its stdout is JSON lines (progress, then the result)."""
     python = lerobot_python()
-    cmd = [python, "-m", "pear.lerobot_io", *argv, "--parent", str(os.getpid())]
+    cmd = [python, "-m", "pear.data.lerobot", *argv, "--parent", str(os.getpid())]
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "PYTHONNOUSERSITE": "1"}
     with tempfile.TemporaryFile() as errlog:
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=errlog, stdin=subprocess.DEVNULL, env=env,
@@ -363,8 +362,8 @@ def _read(src: Path, out: Path, repo_id: str, overwrite: bool, parent: int) -> d
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Worker entry point (``python -m pear.lerobot_io``), run inside LeRobot's interpreter."""
-    p = argparse.ArgumentParser(prog="python -m pear.lerobot_io", description=__doc__.splitlines()[0])
+    """Worker entry point (``python -m pear.data.lerobot``), run inside LeRobot's interpreter."""
+    p = argparse.ArgumentParser(prog="python -m pear.data.lerobot", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)
     w = sub.add_parser("write", help="HDF5 demo file -> LeRobot dataset folder")
     w.add_argument("src", type=Path)

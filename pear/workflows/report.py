@@ -16,7 +16,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from pear.errors import DataError, UsageError
-from pear.run_files import CONFIG, ENV_FILE, METRICS
+from pear.learn.run_folder import CONFIG, ENV_FILE, METRICS
 
 
 @dataclass
@@ -78,7 +78,7 @@ NOT_VARIANT = frozenset({"seed", "demos", "threads", "bf16", "eval_every", "eval
 def algo_label(cfg: dict[str, Any]) -> str:
     """The algo name, with the config fields that differ from its preset (``pear-irl+il_high=bc``), so that
     a tuned or ablated run is never pooled with the preset's seeds."""
-    from pear.presets import TrainConfig, resolve  # lazy: presets import torch, which a plain report does not need
+    from pear.learn.presets import TrainConfig, resolve  # lazy: presets import torch, which a plain report does not need
 
     # a field missing from a run's config did not exist when it ran: it ran at the field's default (the
     # behaviour before the field), whatever the preset sets now, as loading the config also reads it
@@ -292,7 +292,10 @@ def subgoal_picture(run_dir: str | Path, out: str | Path, *, split: str = "test"
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from pear.trainer import list_snapshots, load_run, load_snapshot, make_env, rollout
+    import pear.envs
+    from pear.learn.evaluation import rollout
+    from pear.learn.run_folder import list_snapshots, load_snapshot
+    from pear.learn.trainer import load_run
 
     trainer, cfg = load_run(run_dir)
     agent = trainer.agent
@@ -312,7 +315,7 @@ def subgoal_picture(run_dir: str | Path, out: str | Path, *, split: str = "test"
         panels.append({"env_steps": env_steps, "source": str(path) if path is not None else "checkpoint",
                        "success": success, "nonstationarity": nonstationarity,
                        "subgoals": [sg.tolist() for sg, _ in pairs], "reached": [r.tolist() for _, r in pairs]})
-    env = make_env(cfg.env, {**trainer.env_kwargs, "render_mode": "rgb_array", "width": width, "height": height})
+    env = pear.envs.make(cfg.env, **{**trainer.env_kwargs, "render_mode": "rgb_array", "width": width, "height": height})
     images = []
     try:
         for p in panels:

@@ -14,7 +14,7 @@ Two measurements for a run folder (checkpoint):
    back within 1 cm of the table at the end).
 Usage:
 
-    python bench/pick_diag.py runs/pear-irl-pick-s0 --episodes 30
+    python diagnostics/pick_diag.py runs/pear-irl-pick-s0 --episodes 30
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import argparse
 import numpy as np
 import torch
 
-from pear.trainer import load_run
+from pear.learn.trainer import load_run
 
 
 def dg_rows(agent, env) -> str:

@@ -17,7 +17,7 @@ Switches of SPEC §4 and where they live:
   so the paper's Q_thresh = 0 turns adaptive relabeling into a fixed window of ``max_window`` (or a single
   segment without a cap); ``normalize=False`` compares raw critic values with ``q_thresh`` instead;
 - the action in the score (paper: a_i = pi_L(s_{i-1}, s_i); code: pi_L(s_init, s_i)) is chosen by the
-  caller that builds ``score`` (see ``pear.agents.HierarchicalAgent.subgoal_scorer``).
+  caller that builds ``score`` (see ``pear.learn.agents.HierarchicalAgent.subgoal_scorer``).
 """
 
 from __future__ import annotations

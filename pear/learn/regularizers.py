@@ -1,7 +1,7 @@
 """Imitation and margin objectives as extra SAC loss terms (SPEC §4), each one small module.
 
 All read the rows of the batch marked ``expert`` (D_g at the high level, expert transitions at the low
-level) and the forward passes SAC already made (:class:`pear.sac.UpdateContext`):
+level) and the forward passes SAC already made (:class:`pear.learn.sac.UpdateContext`):
 
 - :class:`BCTerm`: psi * ||a_E - pi(s_E)||^2 on the deterministic action, optionally Q-filtered (keep rows
   where Q(s, a_E) > Q(s, pi(s)), as the authors' code did);
@@ -19,7 +19,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from pear.sac import LossTerm, UpdateContext, forward_frozen, mlp
+from pear.learn.sac import LossTerm, UpdateContext, forward_frozen, mlp
 
 
 def _expert_rows(ctx: UpdateContext) -> torch.Tensor:

@@ -1,6 +1,6 @@
 """Learning benchmarks (`pear bench update`, `pear bench relabel`): ratios measured in the same run, medians.
 
-- :func:`bench_update`: gradient updates per second of :class:`pear.sac.SAC` against Stable-Baselines3's
+- :func:`bench_update`: gradient updates per second of :class:`pear.learn.sac.SAC` against Stable-Baselines3's
   ``SAC.train()`` with the same input size, network widths, batch, fixed temperature and threads. Both
   sample their own replay buffers filled with the same random data; repeats are interleaved.
 - :func:`bench_relabel`: one D_g re-population over the demos with the lockstep batched relabeler
@@ -34,7 +34,7 @@ def bench_update(obs_dim: int = 40, act_dim: int = 4, hidden: tuple[int, ...] = 
         from stable_baselines3.common.logger import configure
     except ImportError as exc:
         raise UsageError("pear bench update needs stable-baselines3 (pip install 'pear-hrl[bench]')") from exc
-    from pear.sac import SAC, SACConfig, native_bf16
+    from pear.learn.sac import SAC, SACConfig, native_bf16
 
     if bf16 is None:
         bf16 = native_bf16()
@@ -97,9 +97,10 @@ def bench_update(obs_dim: int = 40, act_dim: int = 4, hidden: tuple[int, ...] = 
 def bench_relabel(env: str, demos_path: str, algo: str = "pear-irl", preset: str = "cpu", n_demos: int = 100,
                   repeats: int = 3, threads: int = 1, sets: dict[str, Any] | None = None) -> dict[str, Any]:
     """Seconds per re-population of D_g: lockstep batched vs per-(demo, init) vs per-candidate loop."""
-    from pear.agents import EnvSpec, HierarchicalAgent
-    from pear.presets import resolve
-    from pear.trainer import load_demos, make_env
+    from pear.learn.agents import EnvSpec, HierarchicalAgent
+    from pear.learn.presets import resolve
+    import pear.envs
+    from pear.learn.trainer import load_demos
 
     torch.set_num_threads(threads)
     cfg = resolve(algo, env, preset, {"demos": demos_path, "n_demos": n_demos, **(sets or {})})
@@ -107,7 +108,7 @@ def bench_relabel(env: str, demos_path: str, algo: str = "pear-irl", preset: str
         raise UsageError(f"{algo} does not use adaptive relabeling")
     demos = load_demos(cfg)
     torch.manual_seed(0)
-    agent = HierarchicalAgent(cfg, EnvSpec.from_env(make_env(cfg.env), demos, cfg.c), demos, np.random.default_rng(0))
+    agent = HierarchicalAgent(cfg, EnvSpec.from_env(pear.envs.make(cfg.env), demos, cfg.c), demos, np.random.default_rng(0))
     modes = ("lockstep", "per_demo", "per_candidate")
     times: dict[str, list[float]] = {m: [] for m in modes}
     results: dict[str, list[list[int]]] = {}
