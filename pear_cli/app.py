@@ -27,6 +27,7 @@ app = typer.Typer(
 #: modules that add commands; each exposes ``register(app)``
 COMMAND_MODULES = [
     "pear_cli.envs_cmd",
+    "pear_cli.algos_cmd",
     "pear_cli.collect_cmd",
     "pear_cli.dataset",
     "pear_cli.bench",

@@ -32,15 +32,15 @@ def relabel(
         raise UsageError(f"demo file not found: {demos}")
     trainer, cfg = load_run(run, demos_path=str(demos))
     agent = trainer.agent
-    if not isinstance(agent, HierarchicalAgent) or cfg.relabel == "none":
+    if not isinstance(agent, HierarchicalAgent) or cfg.relabel.mode == "none":
         raise UsageError(f"{run} trains {cfg.algo}, which has no subgoal relabeling")
     recorder = ScoreRecorder()
     subgoals = agent.subgoal_lists(recorder=recorder)
     dg = build_subgoal_data(agent.demos, subgoals, agent.spec.reward_fn)
     attrs = {"run": str(run), "checkpoint": str(run / CHECKPOINT), "env_steps": trainer.env_steps,
-             "demos": str(demos), "relabel": cfg.relabel, "q_thresh": cfg.q_thresh,
-             "normalize": cfg.relabel_normalize, "choose": cfg.relabel_choose, "action": cfg.relabel_action,
-             "max_window": agent.window_cap(), "fixed_window": cfg.window or agent.spec.c}
+             "demos": str(demos), "relabel": cfg.relabel.mode, "q_thresh": cfg.relabel.q_thresh,
+             "normalize": cfg.relabel.normalize, "choose": cfg.relabel.choose, "action": cfg.relabel.action,
+             "max_window": agent.window_cap(), "fixed_window": cfg.relabel.window or agent.spec.c}
     write_subgoal_file(out, dg, [len(d) for d in agent.demos], recorder, attrs)
     seg = [np.diff(np.concatenate([[0], s])) for s in subgoals]
     summary = {"out": str(out), "num_demos": len(subgoals), "rows": len(dg),

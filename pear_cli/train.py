@@ -9,10 +9,14 @@ import typer
 from rich.table import Table
 
 from pear.errors import UsageError
+from pear.learn.algos import ALGOS
 from pear_cli.common import err_console, out_console, parse_sets, print_json, progress_bar
 
 if TYPE_CHECKING:
-    from pear.learn.presets import TrainConfig
+    from pear.learn.config import TrainConfig
+
+
+ALGO_NAMES = ", ".join(ALGOS)
 
 
 def register(app: typer.Typer) -> None:
@@ -20,14 +24,14 @@ def register(app: typer.Typer) -> None:
 
 
 def train(
-    algo: str = typer.Option(..., "--algo", help="Algorithm preset: pear-irl, pear-bc, their -no-margin variants, "
-                             "pear-rpl, rpl, hier, hier-neg, hac, hac-demos, hbc, flat, her-bc, bc, dac, raps."),
+    algo: str = typer.Option(..., "--algo", help=f"Algorithm: {ALGO_NAMES} (`pear algos` says what each is)."),
     env: str = typer.Option(..., "--env", help="Environment short name (see `pear envs`)."),
     seed: int = typer.Option(0, "--seed", help="Seed of networks, exploration and sampling."),
     preset: str = typer.Option("cpu", "--preset", help="cpu (learns in minutes on 2 cores) or paper (authors' sizes)."),
     steps: Optional[int] = typer.Option(None, "--steps", help="Total env steps \\[default: the preset's per-env value]."),
     demos: Optional[Path] = typer.Option(None, "--demos", help="Demo HDF5 file \\[default: data/<env>_demos.h5]."),
-    sets: Optional[list[str]] = typer.Option(None, "--set", help="Override any config field, key=value (repeatable)."),
+    sets: Optional[list[str]] = typer.Option(None, "--set", help="Override any config field, key=value, by its flat "
+                                             "or dotted name: psi=0.05, imitation.psi=0.05 (repeatable)."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Run folder \\[default: runs/<algo>-<env>-s<seed>]."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run folder's checkpoint."),
     as_json: bool = typer.Option(False, "--json", help="Print the metrics rows as JSON (no progress bar)."),
@@ -81,7 +85,8 @@ def train(
 
 
 def _print_config(cfg: "TrainConfig", as_json: bool) -> None:
-    """Every TrainConfig field as resolved (defaults <- algorithm <- preset <- per-env values <- --set)."""
+    """Every field as resolved (defaults <- algorithm <- preset on this env <- --set), group by group, with
+    its help; a field's flat --set name in parentheses where it differs from the dotted one."""
     import dataclasses
 
     from rich.markup import escape
@@ -92,6 +97,12 @@ def _print_config(cfg: "TrainConfig", as_json: bool) -> None:
     table = Table(title=f"{cfg.algo} on {cfg.env}, preset {cfg.preset}")
     for col in ("field", "value", "help"):
         table.add_column(col, overflow="fold")
-    for f in dataclasses.fields(cfg):
-        table.add_row(f.name, escape(str(getattr(cfg, f.name))), escape(f.metadata.get("help", "")))
+    group = ""
+    for flat, dotted, value, help_text in cfg.fields():
+        here = dotted.partition(".")[0] if "." in dotted else ""
+        if here != group:
+            table.add_section()
+            group = here
+        name = dotted if dotted.rpartition(".")[2] == flat else f"{dotted} ({flat})"
+        table.add_row(escape(name), escape(str(value)), escape(help_text))
     out_console.print(table)

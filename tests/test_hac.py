@@ -95,7 +95,7 @@ def test_untested_or_reached_subgoals_add_no_penalty(tmp_path, test_p, plans):
 
 def test_high_level_targets_are_clipped_to_minus_c(tmp_path):
     t = _trainer(tmp_path)
-    agent, c, gamma = t.agent, t.spec.c, t.cfg.gamma
+    agent, c, gamma = t.agent, t.spec.c, t.cfg.sac.gamma
     rollout(t.env, agent, "train", 0, deterministic=False, learn=True)
     assert agent.high.sac.q_low == -c and agent.low.sac.q_low == pytest.approx(-1 / (1 - gamma))
     for level, low in ((agent.high, -c), (agent.low, -1 / (1 - gamma))):

@@ -169,7 +169,7 @@ SMALL = {"steps": 300, "eval_every": 150, "eval_episodes": 3, "eval_train_episod
 
 def test_raps_trains_and_evaluates_on_the_underlying_test_split(tmp_path):
     cfg = resolve("raps", "pick", "cpu", SMALL)
-    assert cfg.primitives and cfg.levels == 1 and cfg.il == "none"
+    assert cfg.structure.primitives and cfg.structure.levels == 1 and cfg.imitation.term == "none"
     trainer = Trainer(cfg, tmp_path / "raps")
     assert isinstance(trainer.env, PrimitiveEnv) and isinstance(trainer.eval_env, PrimitiveEnv)
     rows = trainer.run()

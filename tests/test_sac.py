@@ -255,17 +255,18 @@ def test_cpu_preset_uses_bf16_only_where_the_cpu_has_it(monkeypatch):
     import pear.learn.presets as presets
     for native in (True, False):
         monkeypatch.setattr(presets, "native_bf16", lambda: native)
-        assert presets.resolve("pear-bc", "pick", "cpu").bf16 is native
-        assert presets.resolve("pear-bc", "pick", "cpu", {"bf16": "false"}).bf16 is False
-        assert presets.resolve("pear-bc", "pick", "paper").bf16 is False
-        assert presets.resolve("pear-bc", "pick", "paper", {"bf16": "auto"}).bf16 is native
+        assert presets.resolve("pear-bc", "pick", "cpu").sac.bf16 is native
+        assert presets.resolve("pear-bc", "pick", "cpu", {"bf16": "false"}).sac.bf16 is False
+        assert presets.resolve("pear-bc", "pick", "paper").sac.bf16 is False
+        assert presets.resolve("pear-bc", "pick", "paper", {"bf16": "auto"}).sac.bf16 is native
 
 
 def test_cpu_pick_settings_of_the_gail_term_apply_to_irl_runs_only():
     import pear.learn.presets as presets
     irl, bc = presets.resolve("pear-irl", "pick", "cpu"), presets.resolve("pear-bc", "pick", "cpu")
-    assert (irl.norm_inputs, irl.gan_beta1, irl.expert_fraction) == ("demos", 0.5, 0.5)
-    assert (bc.norm_inputs, bc.gan_beta1, bc.expert_fraction, bc.rl_scale) == ("all", 0.9, 0.125, 0.001)
+    assert (irl.norm_inputs, irl.imitation.gan_beta1, irl.replay.expert_fraction) == ("demos", 0.5, 0.5)
+    assert (bc.norm_inputs, bc.imitation.gan_beta1, bc.replay.expert_fraction, bc.sac.rl_scale) == \
+        ("all", 0.9, 0.125, 0.001)
     assert presets.resolve("pear-bc", "pick", "cpu", {"il": "irl"}).norm_inputs == "demos"
     assert presets.resolve("pear-irl", "pick", "cpu", {"norm_inputs": "all"}).norm_inputs == "all"
     assert presets.resolve("pear-irl", "maze", "cpu").norm_inputs == "all"

@@ -15,8 +15,10 @@ import numpy as np
 import pytest
 import torch
 
+from pear.errors import UsageError
+from pear.learn.algos import ALGOS
 from pear.learn.buffers import mix
-from pear.learn.presets import ALGOS, resolve
+from pear.learn.presets import resolve
 from pear.learn.regularizers import BCTerm, GAILTerm, MarginTerm
 from pear.learn.run_folder import CHECKPOINT, METRICS, PROVENANCE
 from pear.learn.trainer import Trainer
@@ -34,13 +36,13 @@ def demos(tmp_path_factory) -> Path:
 
 
 def _cfg(algo: str, demos: Path, **over):
-    needs_demos = ALGOS[algo].get("il", "irl") != "none" or ALGOS[algo].get("relabel", "adaptive") != "none"
+    needs_demos = ALGOS[algo].values.get("il", "irl") != "none" or ALGOS[algo].values.get("relabel", "adaptive") != "none"
     return resolve(algo, ENV, "cpu", {**SMALL, "demos": str(demos) if needs_demos else "", **over})
 
 
 @pytest.mark.parametrize("algo", [
     pytest.param(a, marks=pytest.mark.skip(reason="primitives need a MuJoCo env: tests/test_primitives.py trains raps"))
-    if ALGOS[a].get("primitives") else a for a in sorted(ALGOS)])
+    if ALGOS[a].values.get("primitives") else a for a in sorted(ALGOS)])
 def test_every_algorithm_trains(algo, demos, tmp_path):
     rows = Trainer(_cfg(algo, demos), tmp_path / algo).run()
     assert [r["step"] for r in rows] == [0, 150, 300]
@@ -77,9 +79,9 @@ def test_il_high_sets_the_high_levels_term_only(demos, tmp_path):
 def test_psi_high_weights_the_high_levels_term_only(demos, tmp_path):
     trainer = Trainer(_cfg("pear-bc", demos, psi_high=0.7), tmp_path / "psi")
     weight = lambda level: next(t.psi for t in level.terms if isinstance(t, BCTerm))
-    assert weight(trainer.agent.high) == 0.7 and weight(trainer.agent.low) == trainer.cfg.psi != 0.7
+    assert weight(trainer.agent.high) == 0.7 and weight(trainer.agent.low) == trainer.cfg.imitation.psi != 0.7
     plain = Trainer(_cfg("pear-bc", demos), tmp_path / "plain")
-    assert weight(plain.agent.high) == weight(plain.agent.low) == plain.cfg.psi
+    assert weight(plain.agent.high) == weight(plain.agent.low) == plain.cfg.imitation.psi
 
 
 def test_gan_beta1_reaches_the_gail_levels_actor_and_discriminator_only(demos, tmp_path):
@@ -193,7 +195,7 @@ def test_cli_train_eval_relabel(algo, demos, tmp_path):
     rows = [json.loads(line) for line in (run / METRICS).read_text().splitlines()]
     assert rows[-1]["env_steps"] == 300
     cfg = json.loads((run / "config.json").read_text())
-    assert cfg["algo"] == algo and cfg["hidden"] == [32, 32]
+    assert cfg["algo"] == algo and cfg["sac"]["hidden"] == [32, 32]
     assert json.loads((run / "env.json").read_text()) == {"env": ENV, "env_kwargs": {}}
     # a second train into the same folder needs --resume; with it, the finished run has nothing to do
     assert cli(argv) == 2
@@ -267,11 +269,33 @@ def test_subgoal_scorer_matches_direct_critic_calls(demos, tmp_path, action):
 
 def test_show_config_prints_the_resolved_fields_and_trains_nothing(capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    assert cli(["train", "--algo", "pear-bc", "--env", "maze", "--set", "psi=0.5", "--show-config", "--json"]) == 0
+    assert cli(["train", "--algo", "pear-bc", "--env", "maze", "--set", "psi=0.5", "--set", "sac.tau=0.1",
+                "--show-config", "--json"]) == 0
     cfg = json.loads(capsys.readouterr().out)
-    assert (cfg["algo"], cfg["il"], cfg["rl_scale"], cfg["psi"], cfg["bf16"]) == ("pear-bc", "bc", 0.1, 0.5, False)
+    assert (cfg["algo"], cfg["imitation"]["term"], cfg["sac"]["rl_scale"], cfg["imitation"]["psi"],
+            cfg["sac"]["bf16"], cfg["sac"]["tau"]) == ("pear-bc", "bc", 0.1, 0.5, False, 0.1)
     assert cli(["train", "--algo", "pear-irl", "--env", "pick", "--show-config"]) == 0
-    assert "disc_lr" in capsys.readouterr().out and not (tmp_path / "runs").exists()
+    out = capsys.readouterr().out
+    assert "imitation.disc_lr" in out and "imitation.term (il)" in out and not (tmp_path / "runs").exists()
+
+
+def test_config_groups_flat_and_dotted_names_and_older_flat_files(demos, tmp_path):
+    """One field, three spellings: flat (--set psi), dotted (imitation.psi), nested JSON; a flat config.json
+    of an older run loads to the same config, missing fields at their defaults."""
+    from pear.learn.config import TrainConfig
+
+    a = resolve("pear-bc", "pick", "cpu", {"psi": 0.3, "relabel_window": 5})
+    b = resolve("pear-bc", "pick", "cpu", {"imitation.psi": 0.3, "relabel.cap": 5})
+    assert a == b and a.imitation.psi == 0.3 and a.relabel.cap == 5
+    assert TrainConfig.from_dict(json.loads(a.to_json())) == a
+    flat = a.flat()
+    assert TrainConfig.from_dict(flat) == a and flat["relabel_window"] == 5 and flat["il"] == "bc"
+    old = {k: v for k, v in flat.items() if k not in ("actor_beta1", "q_low", "target_entropy")}
+    assert TrainConfig.from_dict(old) == a
+    with pytest.raises(UsageError, match="unknown config key 'sac.psi'"):
+        resolve("pear-bc", "pick", "cpu", {"sac.psi": 0.3})
+    trainer = Trainer(_cfg("pear-bc", demos), tmp_path / "run")  # the SAC core is configured by the group itself
+    assert trainer.agent.low.sac.cfg is trainer.cfg.sac
 
 
 @pytest.mark.parametrize("argv,code", [

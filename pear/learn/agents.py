@@ -20,7 +20,7 @@ from torch import nn
 from pear.learn.buffers import HERBuffer, TransitionSet, mix
 from pear.errors import UsageError
 from pear.learn.normalizer import Normalizer
-from pear.learn.presets import TrainConfig
+from pear.learn.config import TrainConfig
 from pear.learn.regularizers import GAILTerm, MarginTerm, make_terms
 from pear.learn.relabel import (DemoArrays, ManyScore, SubgoalData, adaptive_subgoals, adaptive_subgoals_many,
                           build_subgoal_data, fixed_window_subgoals)
@@ -62,30 +62,37 @@ class EnvSpec:
                    int(env.horizon), reward, env.goal_distance, low, high, getattr(env, "reflect", None))
 
 
+def level_sac(cfg: TrainConfig) -> SACConfig:
+    """The SAC settings of a run's levels: the config's own, with no RL actor loss for BC-only algorithms."""
+    return dataclasses.replace(cfg.sac, rl_scale=0.0) if cfg.imitation.bc_only else cfg.sac
+
+
 class Level:
     """One SAC learner over inputs [observation, goal]: normaliser, online buffer, expert rows, terms."""
 
     def __init__(self, obs_dim: int, goal_dim: int, act_dim: int, sac_cfg: SACConfig, cfg: TrainConfig,
                  capacity: int, reward_fn: Callable, margin: bool, il: str | None = None,
                  psi: float | None = None) -> None:
-        """``il``, ``psi``: this level's imitation term and its weight (default ``cfg.il``, ``cfg.psi``)."""
+        """``il``, ``psi``: this level's imitation term and its weight (default: the config's ``imitation``
+        group, ``term`` and ``psi``)."""
         x_dim = obs_dim + goal_dim
-        il = cfg.il if il is None else il
+        il = cfg.imitation.term if il is None else il
         self.cfg = cfg
         self.norm = Normalizer(x_dim)
-        if cfg.reward_source == "discriminator" and il != "irl":
+        if cfg.imitation.reward_source == "discriminator" and il != "irl":
             raise UsageError("reward_source=discriminator needs il=irl (the discriminator gives the reward)")
-        dac = cfg.reward_source == "discriminator"
+        dac = cfg.imitation.reward_source == "discriminator"
         if il == "irl" and not dac:  # the actor is the discriminator's generator
-            sac_cfg = dataclasses.replace(sac_cfg, actor_beta1=cfg.gan_beta1)
+            sac_cfg = dataclasses.replace(sac_cfg, actor_beta1=cfg.imitation.gan_beta1)
         self.sac = SAC(x_dim, act_dim, sac_cfg)
-        self.terms = make_terms(il, cfg.psi if psi is None else psi, x_dim, act_dim, q_filter=cfg.bc_qfilter,
-                                disc_hidden=tuple(cfg.hidden), disc_lr=cfg.disc_lr, disc_gp=cfg.disc_gp,
-                                margin_weight=cfg.margin_weight if margin else None,
-                                disc_negatives="online" if dac else "policy", disc_beta1=cfg.gan_beta1)
+        im = cfg.imitation
+        self.terms = make_terms(il, im.psi if psi is None else psi, x_dim, act_dim, q_filter=im.bc_qfilter,
+                                disc_hidden=tuple(cfg.sac.hidden), disc_lr=im.disc_lr, disc_gp=im.disc_gp,
+                                margin_weight=cfg.margin.weight if margin else None,
+                                disc_negatives="online" if dac else "policy", disc_beta1=im.gan_beta1)
         #: DAC: the discriminator whose reward replaces the env's in every critic batch
         self.reward_term = next(t for t in self.terms if isinstance(t, GAILTerm)) if dac else None
-        self.buffer = HERBuffer(capacity, obs_dim, goal_dim, act_dim, reward_fn, cfg.her_k)
+        self.buffer = HERBuffer(capacity, obs_dim, goal_dim, act_dim, reward_fn, cfg.replay.her_k)
         self.expert: TransitionSet | None = None
         #: maps the raw rows of a batch (obs, goal, act, next_obs, ...) to augmented ones (set by the agent)
         self.augment: Callable[[dict[str, np.ndarray], np.random.Generator], dict[str, np.ndarray]] | None = None
@@ -110,13 +117,14 @@ class Level:
         return self.sac.actor.act(x, deterministic=True)
 
     def ready(self) -> bool:
-        return len(self.buffer) > 0 or (self.expert is not None and self.cfg.bc_only)
+        return len(self.buffer) > 0 or (self.expert is not None and self.cfg.imitation.bc_only)
 
     def batch(self, rng: np.random.Generator) -> dict[str, torch.Tensor]:
-        n_exp = int(round(self.cfg.batch_size * self.cfg.expert_fraction)) if self.expert is not None else 0
-        if self.cfg.bc_only or len(self.buffer) == 0:
-            n_exp = self.cfg.batch_size if self.expert is not None else 0
-        online = self.buffer.sample(self.cfg.batch_size - n_exp, rng) if n_exp < self.cfg.batch_size else None
+        size = self.cfg.replay.batch_size
+        n_exp = int(round(size * self.cfg.replay.expert_fraction)) if self.expert is not None else 0
+        if self.cfg.imitation.bc_only or len(self.buffer) == 0:
+            n_exp = size if self.expert is not None else 0
+        online = self.buffer.sample(size - n_exp, rng) if n_exp < size else None
         expert = self.expert.sample(n_exp, rng) if n_exp else None
         b = mix(online, expert)
         if self.augment is not None:
@@ -226,15 +234,15 @@ class _AgentBase:
         four mirrors / eight mirrors and transposes, drawn uniformly (identity included). Actions are mapped
         as env actions, or with ``subgoals`` (the high level's) as goal-space points (``to_goal``), or as
         offsets (``subgoal_range``: the difference of two mapped points, so the map's translation cancels)."""
-        if self.cfg.augment == "none":
+        if self.cfg.structure.augment == "none":
             return
         reflect = self.spec.reflect
         if reflect is None:
-            raise UsageError(f"augment={self.cfg.augment} needs an env with reflect() (maze has one)")
+            raise UsageError(f"augment={self.cfg.structure.augment} needs an env with reflect() (maze has one)")
 
         def augment(b: dict[str, np.ndarray], rng: np.random.Generator) -> dict[str, np.ndarray]:
-            flip = rng.integers(8 if self.cfg.augment == "dihedral" else 4, size=len(b["obs"]))
-            r = self.cfg.subgoal_range
+            flip = rng.integers(8 if self.cfg.structure.augment == "dihedral" else 4, size=len(b["obs"]))
+            r = self.cfg.structure.subgoal_range
             if not subgoals:
                 obs, (goal,), act = reflect(b["obs"], [b["goal"]], b["act"], flip)
             elif r:
@@ -281,7 +289,7 @@ class FlatAgent(_AgentBase):
 
     def __init__(self, cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator) -> None:
         super().__init__(cfg, spec, demos, rng)
-        self.level = Level(spec.obs_dim, spec.goal_dim, spec.act_dim, cfg.sac_config(), cfg, cfg.buffer_size,
+        self.level = Level(spec.obs_dim, spec.goal_dim, spec.act_dim, level_sac(cfg), cfg, cfg.replay.buffer_size,
                            spec.reward_fn, margin=False)
         self.levels = [self.level]
         self._set_augment(self.level)
@@ -291,7 +299,7 @@ class FlatAgent(_AgentBase):
             self.level.observe_inputs(d.obs, d.goal)
 
     def _set_expert(self) -> None:
-        if self.cfg.il == "none" or not self.demos:
+        if self.cfg.imitation.term == "none" or not self.demos:
             return
         d = self.demos
         obs = np.concatenate([x.obs[:-1] for x in d]); goal = np.concatenate([x.goal[:-1] for x in d])
@@ -306,7 +314,7 @@ class FlatAgent(_AgentBase):
         self.roll.start(obs["observation"], obs["achieved_goal"])
 
     def act(self, obs: dict[str, np.ndarray], deterministic: bool) -> np.ndarray:
-        if not deterministic and self.cfg.random_eps and self.rng.random() < self.cfg.random_eps:
+        if not deterministic and self.cfg.structure.random_eps and self.rng.random() < self.cfg.structure.random_eps:
             return self.rng.uniform(-1, 1, self.spec.act_dim).astype(np.float32)
         return self.level.act(obs["observation"], obs["desired_goal"], deterministic)
 
@@ -326,18 +334,19 @@ class HierarchicalAgent(_AgentBase):
 
     def __init__(self, cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator) -> None:
         super().__init__(cfg, spec, demos, rng)
-        sac = cfg.sac_config()
+        sac = level_sac(cfg)
         g = spec.goal_dim
-        if not 0.0 <= cfg.subgoal_test <= 1.0:
-            raise UsageError(f"subgoal_test must be a probability, got {cfg.subgoal_test}")
-        if cfg.subgoal_range < 0 or not np.isfinite(cfg.subgoal_range):
-            raise UsageError(f"subgoal_range must be >= 0 (0 = absolute subgoals), got {cfg.subgoal_range}")
-        high_sac = dataclasses.replace(sac, q_low=-float(spec.c)) if cfg.high_q_low == "c" else sac
-        self.high = Level(spec.obs_dim, g, g, high_sac, cfg, max(cfg.buffer_size // spec.c, spec.horizon + 1),
-                          spec.reward_fn, margin=cfg.margin and cfg.margin_level == "high", il=cfg.il_high or cfg.il,
-                          psi=cfg.psi_high or cfg.psi)
-        self.low = Level(spec.obs_dim, g, spec.act_dim, sac, cfg, cfg.buffer_size, spec.reward_fn,
-                         margin=cfg.margin and cfg.margin_level == "low")
+        if not 0.0 <= cfg.structure.subgoal_test <= 1.0:
+            raise UsageError(f"subgoal_test must be a probability, got {cfg.structure.subgoal_test}")
+        if cfg.structure.subgoal_range < 0 or not np.isfinite(cfg.structure.subgoal_range):
+            raise UsageError(f"subgoal_range must be >= 0 (0 = absolute subgoals), got {cfg.structure.subgoal_range}")
+        high_sac = dataclasses.replace(sac, q_low=-float(spec.c)) if cfg.structure.high_q_low == "c" else sac
+        self.high = Level(spec.obs_dim, g, g, high_sac, cfg, max(cfg.replay.buffer_size // spec.c, spec.horizon + 1),
+                          spec.reward_fn, margin=cfg.margin.on and cfg.margin.level == "high",
+                          il=cfg.imitation.term_high or cfg.imitation.term,
+                          psi=cfg.imitation.psi_high or cfg.imitation.psi)
+        self.low = Level(spec.obs_dim, g, spec.act_dim, sac, cfg, cfg.replay.buffer_size, spec.reward_fn,
+                         margin=cfg.margin.on and cfg.margin.level == "low")
         self.levels = [self.high, self.low]
         self._set_augment(self.high, subgoals=True)
         self._set_augment(self.low)
@@ -357,14 +366,14 @@ class HierarchicalAgent(_AgentBase):
     def to_goal(self, u: np.ndarray, ag: np.ndarray | None = None) -> np.ndarray:
         """The subgoal a high-level action u in [-1, 1]^g names: a point of the goal box, or with
         ``subgoal_range`` r the achieved goal ``ag`` where it is proposed plus r * u (clipped to the box)."""
-        low, high, r = self.spec.goal_low, self.spec.goal_high, self.cfg.subgoal_range
+        low, high, r = self.spec.goal_low, self.spec.goal_high, self.cfg.structure.subgoal_range
         if r:
             return np.clip(np.asarray(ag) + r * np.asarray(u), low, high)
         return low + (np.asarray(u) + 1.0) * 0.5 * (high - low)
 
     def to_unit(self, g: np.ndarray, ag: np.ndarray | None = None) -> np.ndarray:
         """The high-level action that names subgoal g (proposed at achieved goal ``ag``), clipped to [-1, 1]."""
-        low, high, r = self.spec.goal_low, self.spec.goal_high, self.cfg.subgoal_range
+        low, high, r = self.spec.goal_low, self.spec.goal_high, self.cfg.structure.subgoal_range
         u = (np.asarray(g) - np.asarray(ag)) / r if r else 2.0 * (np.asarray(g) - low) / (high - low) - 1.0
         return np.clip(u, -1.0, 1.0).astype(np.float32)
 
@@ -377,18 +386,18 @@ class HierarchicalAgent(_AgentBase):
         self.ll_roll.start(obs["observation"], obs["achieved_goal"])
 
     def act(self, obs: dict[str, np.ndarray], deterministic: bool) -> np.ndarray:
-        explore = not deterministic and self.cfg.random_eps > 0
+        explore = not deterministic and self.cfg.structure.random_eps > 0
         if self.t % self.spec.c == 0:
-            if explore and self.rng.random() < self.cfg.random_eps:
+            if explore and self.rng.random() < self.cfg.structure.random_eps:
                 u = self.rng.uniform(-1, 1, self.spec.goal_dim).astype(np.float32)
             else:
                 u = self.high.act(obs["observation"], obs["desired_goal"], deterministic)
             self.subgoal_unit, self.subgoal = u, self.to_goal(u, obs["achieved_goal"])
-            self.testing = (not deterministic and self.cfg.subgoal_test > 0
-                            and self.rng.random() < self.cfg.subgoal_test)
+            self.testing = (not deterministic and self.cfg.structure.subgoal_test > 0
+                            and self.rng.random() < self.cfg.structure.subgoal_test)
         if self.testing:
             return self.low.act(obs["observation"], self.subgoal, True)
-        if explore and self.rng.random() < self.cfg.random_eps:
+        if explore and self.rng.random() < self.cfg.structure.random_eps:
             return self.rng.uniform(-1, 1, self.spec.act_dim).astype(np.float32)
         return self.low.act(obs["observation"], self.subgoal, deterministic)
 
@@ -400,14 +409,15 @@ class HierarchicalAgent(_AgentBase):
             reached = next_obs["achieved_goal"]
             self.history.append((self.subgoal.copy(), reached.copy()))
             if learn:
-                missed = bool((self.cfg.miss_penalty or self.testing)
+                missed = bool((self.cfg.structure.miss_penalty or self.testing)
                               and self.spec.reward_fn(reached[None], self.subgoal[None])[0] < 0)
                 if self.testing and missed:
                     self._store_test_penalty(obs["desired_goal"], next_obs)
                 # hier-neg: the high level pays when the low level missed the subgoal
-                penalty = -self.cfg.miss_penalty if self.cfg.miss_penalty and missed else 0.0
+                penalty = -self.cfg.structure.miss_penalty if self.cfg.structure.miss_penalty and missed else 0.0
                 # HAC's hindsight action: the subgoal the low level did reach
-                act = self.to_unit(reached, self.hl_roll.ag[-1]) if self.cfg.hindsight_action else self.subgoal_unit
+                hindsight = self.cfg.structure.hindsight_action
+                act = self.to_unit(reached, self.hl_roll.ag[-1]) if hindsight else self.subgoal_unit
                 self.hl_roll.step(obs["desired_goal"], act, next_obs["observation"], reached, terminated, penalty)
                 self.ll_roll.flush(self.low)
 
@@ -437,7 +447,7 @@ class HierarchicalAgent(_AgentBase):
         """Margin rows: D_g states with the high level's subgoal (down) and the expert subgoal (up)."""
         if self.dg is None or not any(isinstance(t, MarginTerm) for t in level.terms):
             return
-        n = max(1, int(round(self.cfg.batch_size * self.cfg.expert_fraction)))
+        n = max(1, int(round(self.cfg.replay.batch_size * self.cfg.replay.expert_fraction)))
         idx = self.rng.integers(len(self.dg), size=n)
         hl = self.dg.hl
         obs, ag, goal, sub_e = hl["obs"][idx], hl["ag"][idx], hl["goal"][idx], hl["subgoal"][idx]
@@ -458,7 +468,7 @@ class HierarchicalAgent(_AgentBase):
         ``relabel_action="prev"``: a_i = pi_L(s_{i-1}, s_i) (paper), computed for all demos at once up
         front; ``"init"``: a_i = pi_L(s_init, s_i) (authors' code), computed with the scores.
         """
-        low, prev = self.low, self.cfg.relabel_action == "prev"
+        low, prev = self.low, self.cfg.relabel.action == "prev"
         states = np.cumsum([0] + [len(d) for d in self.demos])  # first state of each demo
         # every demo state's observation and achieved goal normalised once per re-population; the critic
         # takes each request's start state once (TwinQ.forward_shared), not once per candidate
@@ -492,7 +502,7 @@ class HierarchicalAgent(_AgentBase):
         return self._demo_rows
 
     def window_cap(self) -> int | None:
-        w = self.cfg.relabel_window
+        w = self.cfg.relabel.cap
         return None if w < 0 else (w or self.spec.c)
 
     def subgoal_lists(self, mode: str = "lockstep", recorder: Callable | None = None) -> list[list[int]]:
@@ -500,14 +510,14 @@ class HierarchicalAgent(_AgentBase):
         default), "per_demo" (one call per (demo, start index)) or "per_candidate" (one call per
         candidate: the naive loop the relabel benchmark compares against); all give the same subgoals."""
         cfg = self.cfg
-        if cfg.relabel == "fixed":
-            return [fixed_window_subgoals(len(d), cfg.window or self.spec.c) for d in self.demos]
+        if cfg.relabel.mode == "fixed":
+            return [fixed_window_subgoals(len(d), cfg.relabel.window or self.spec.c) for d in self.demos]
         score_many = self.subgoal_scorer()
         if recorder is not None:
             score_many = recorder(score_many)
-        kw = dict(normalize=cfg.relabel_normalize, choose=cfg.relabel_choose, max_window=self.window_cap())
+        kw = dict(normalize=cfg.relabel.normalize, choose=cfg.relabel.choose, max_window=self.window_cap())
         if mode == "lockstep":
-            return adaptive_subgoals_many(score_many, [len(d) for d in self.demos], cfg.q_thresh, **kw)
+            return adaptive_subgoals_many(score_many, [len(d) for d in self.demos], cfg.relabel.q_thresh, **kw)
         if mode == "per_demo":
             one = lambda d: (lambda init, c: score_many([(d, init, c)])[0])
         elif mode == "per_candidate":
@@ -515,13 +525,13 @@ class HierarchicalAgent(_AgentBase):
                                                              for i in range(len(c))]))
         else:
             raise ValueError(f"unknown relabel mode {mode!r}")
-        return [adaptive_subgoals(one(i), len(d), cfg.q_thresh, **kw) for i, d in enumerate(self.demos)]
+        return [adaptive_subgoals(one(i), len(d), cfg.relabel.q_thresh, **kw) for i, d in enumerate(self.demos)]
 
     def repopulate(self) -> None:
         """Clear and rebuild D_g (Algorithm 2) and the expert rows of both levels from it."""
-        if self.cfg.relabel == "none" or not self.demos:
+        if self.cfg.relabel.mode == "none" or not self.demos:
             return
-        if self.dg is not None and self.cfg.relabel == "fixed":
+        if self.dg is not None and self.cfg.relabel.mode == "fixed":
             return
         t0 = time.perf_counter()
         self.set_subgoal_data(build_subgoal_data(self.demos, self.subgoal_lists(), self.spec.reward_fn))
@@ -557,8 +567,8 @@ class HierarchicalAgent(_AgentBase):
 
 
 def make_agent(cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator):
-    """The agent of ``cfg.levels`` (1 = flat, 2 = hierarchical)."""
-    return (FlatAgent if cfg.levels == 1 else HierarchicalAgent)(cfg, spec, demos, rng)
+    """The agent of ``cfg.structure.levels`` (1 = flat, 2 = hierarchical)."""
+    return (FlatAgent if cfg.structure.levels == 1 else HierarchicalAgent)(cfg, spec, demos, rng)
 
 
 def demo_arrays(episodes: Sequence[Any], n: int, tail: int = -1) -> list[DemoArrays]:

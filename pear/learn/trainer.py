@@ -28,7 +28,7 @@ from pear.learn import provenance
 from pear.learn.agents import EnvSpec, demo_arrays, make_agent
 from pear.learn.evaluation import evaluate, rollout
 from pear.learn.forked import ForkedCall
-from pear.learn.presets import TrainConfig
+from pear.learn.config import TrainConfig
 from pear.learn.relabel import DemoArrays
 from pear.learn.run_folder import (CHECKPOINT, CONFIG, ENV_FILE, METRICS, add_provenance, atomic_save,
                                    atomic_write_text, snapshot_path, write_metrics)
@@ -54,14 +54,14 @@ def demo_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
 def load_demos(cfg: TrainConfig) -> list[DemoArrays]:
     """Successful train-split demos of ``cfg.demos`` (none for algorithms without imitation)."""
     if not cfg.demos:
-        if cfg.il != "none" or cfg.relabel != "none":
+        if cfg.imitation.term != "none" or cfg.relabel.mode != "none":
             raise UsageError(f"algo {cfg.algo} needs demonstrations: pass --demos FILE.h5")
         return []
     from pear.data.hdf5 import read_demos
     if not Path(cfg.demos).exists():
         raise UsageError(f"demo file not found: {cfg.demos}")
     demos = demo_arrays(read_demos(cfg.demos, split="train"), cfg.n_demos, cfg.demo_tail)
-    if not demos and (cfg.il != "none" or cfg.relabel != "none"):
+    if not demos and (cfg.imitation.term != "none" or cfg.relabel.mode != "none"):
         raise DataError(f"{cfg.demos} holds no successful train-split demos")
     return demos
 
@@ -81,17 +81,17 @@ class Trainer:
         self.rng = np.random.default_rng(cfg.seed)
         self.env_kwargs = env_kwargs = demo_env_kwargs(cfg) if env_factory is None else {}
         factory = env_factory or (lambda: pear.envs.make(cfg.env, **env_kwargs))
-        if cfg.primitives:  # raps: one agent step is one primitive, in training and evaluation
-            if cfg.il != "none":
+        if cfg.structure.primitives:  # raps: one agent step is one primitive, in training and evaluation
+            if cfg.imitation.term != "none":
                 raise UsageError("primitives: demo actions are env actions, not primitives; use il=none")
             from pear.envs.primitives import PrimitiveEnv
             make_base = factory
-            factory = lambda: PrimitiveEnv(make_base(), max_steps=cfg.c or None)
+            factory = lambda: PrimitiveEnv(make_base(), max_steps=cfg.structure.c or None)
         self.env, self.eval_env = factory(), factory()
         if cfg.train_configs == "fresh" and not hasattr(self.env.unwrapped, "sample_training_config"):
             raise UsageError(f"train_configs=fresh needs an env that draws fresh configurations; {cfg.env} does not")
         self.demos = list(demos) if demos is not None else load_demos(cfg)
-        self.spec = EnvSpec.from_env(self.env, self.demos, cfg.c)
+        self.spec = EnvSpec.from_env(self.env, self.demos, cfg.structure.c)
         self.agent = make_agent(cfg, self.spec, self.demos, self.rng)
         self.env_steps = self.episodes = 0
         self.next_eval = 0
@@ -125,7 +125,7 @@ class Trainer:
     def save(self) -> None:
         """After an evaluation: its policy snapshot first (so no checkpoint lacks its snapshots; a run cut
         in between rewrites the same file on resume), then checkpoint and metrics."""
-        if self.cfg.snapshots:
+        if self.cfg.eval.snapshots:
             path = snapshot_path(self.out, self.env_steps)
             path.parent.mkdir(exist_ok=True)
             snap = {"env_steps": self.env_steps, "step": self.metrics[-1]["step"], "policy": self.agent.policy_state()}
@@ -156,8 +156,8 @@ class Trainer:
     def _eval_fields(self, final: bool) -> dict[str, Any]:
         """The evaluation of a metrics row (:data:`EVAL_KEYS`): the agent as it is now, on fixed configurations."""
         cfg = self.cfg
-        test = evaluate(self.eval_env, self.agent, "test", cfg.final_eval_episodes if final else cfg.eval_episodes)
-        train = evaluate(self.eval_env, self.agent, "train", cfg.eval_train_episodes)
+        test = evaluate(self.eval_env, self.agent, "test", cfg.eval.final_episodes if final else cfg.eval.episodes)
+        train = evaluate(self.eval_env, self.agent, "train", cfg.eval.train_episodes)
         return {"test_success": test["success"], "test_episodes": test["episodes"],
                 "train_success": train["success"], "nonstationarity": test["nonstationarity"]}
 
@@ -177,7 +177,7 @@ class Trainer:
     def _start_eval(self) -> None:
         """Evaluate the last row's grid point: in a forked child (``eval_async``) or here and now."""
         self.pending_eval = True
-        if self.cfg.eval_async and ForkedCall.available:
+        if self.cfg.eval.fork and ForkedCall.available:
             self._eval_job = ForkedCall(lambda: self._eval_fields(final=False))
         else:
             self._finish_eval(self._eval_fields(final=False))
@@ -203,7 +203,8 @@ class Trainer:
         cfg = self.cfg
         self.out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(self.out / CONFIG, cfg.to_json())
-        atomic_write_text(self.out / ENV_FILE, json.dumps({"env": cfg.env, "env_kwargs": self.env_kwargs}, sort_keys=True))
+        env_file = {"env": cfg.env, "env_kwargs": self.env_kwargs}
+        atomic_write_text(self.out / ENV_FILE, json.dumps(env_file, sort_keys=True))
         add_provenance(self.out, provenance.record(cfg.threads))
         t0 = time.perf_counter() - self.wall
         if self.pending_eval:  # resumed from a checkpoint written while its row's evaluation ran
@@ -218,7 +219,7 @@ class Trainer:
 
     def _loop(self, t0: float, progress: Callable[[int, dict | None], None] | None) -> None:
         cfg = self.cfg
-        p = cfg.repopulate_every
+        p = cfg.relabel.repopulate_every
         while True:
             if self.env_steps >= self.next_repop and (self.next_repop == 0 or p > 0):
                 self.agent.repopulate()
@@ -228,7 +229,7 @@ class Trainer:
                 self.wall = time.perf_counter() - t0
                 self.metrics.append(self._grid_row(final=False))
                 self._start_eval()
-                self.next_eval += cfg.eval_every
+                self.next_eval += cfg.eval.every
                 self.wall = time.perf_counter() - t0
                 self.save()
                 if progress and not self.pending_eval:
@@ -244,7 +245,7 @@ class Trainer:
             self.env_steps += steps
             self.episodes += 1
             self._train_success.append(float(success))
-            for k, v in self.agent.update(cfg.updates_per_episode).items():
+            for k, v in self.agent.update(cfg.replay.updates_per_episode).items():
                 self._losses.setdefault(k, []).append(v)
             self._collect_eval(False, progress)
             if progress:

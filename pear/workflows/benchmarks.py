@@ -97,18 +97,19 @@ def bench_update(obs_dim: int = 40, act_dim: int = 4, hidden: tuple[int, ...] = 
 def bench_relabel(env: str, demos_path: str, algo: str = "pear-irl", preset: str = "cpu", n_demos: int = 100,
                   repeats: int = 3, threads: int = 1, sets: dict[str, Any] | None = None) -> dict[str, Any]:
     """Seconds per re-population of D_g: lockstep batched vs per-(demo, init) vs per-candidate loop."""
+    import pear.envs
     from pear.learn.agents import EnvSpec, HierarchicalAgent
     from pear.learn.presets import resolve
-    import pear.envs
     from pear.learn.trainer import load_demos
 
     torch.set_num_threads(threads)
     cfg = resolve(algo, env, preset, {"demos": demos_path, "n_demos": n_demos, **(sets or {})})
-    if cfg.levels != 2 or cfg.relabel != "adaptive":
+    if cfg.structure.levels != 2 or cfg.relabel.mode != "adaptive":
         raise UsageError(f"{algo} does not use adaptive relabeling")
     demos = load_demos(cfg)
     torch.manual_seed(0)
-    agent = HierarchicalAgent(cfg, EnvSpec.from_env(pear.envs.make(cfg.env), demos, cfg.c), demos, np.random.default_rng(0))
+    spec = EnvSpec.from_env(pear.envs.make(cfg.env), demos, cfg.structure.c)
+    agent = HierarchicalAgent(cfg, spec, demos, np.random.default_rng(0))
     modes = ("lockstep", "per_demo", "per_candidate")
     times: dict[str, list[float]] = {m: [] for m in modes}
     results: dict[str, list[list[int]]] = {}
@@ -120,8 +121,8 @@ def bench_relabel(env: str, demos_path: str, algo: str = "pear-irl", preset: str
     med = {m: float(np.median(v)) for m, v in times.items()}
     agree = {m: float(np.mean([a == b for a, b in zip(results[m], results["per_candidate"])])) for m in modes[:2]}
     seg = np.concatenate([np.diff([0, *s]) for s in results["lockstep"]])
-    return {"env": env, "demos": len(demos), "max_window": agent.window_cap(), "q_thresh": cfg.q_thresh,
-            "normalize": cfg.relabel_normalize, "mean_segment": float(seg.mean()),
+    return {"env": env, "demos": len(demos), "max_window": agent.window_cap(), "q_thresh": cfg.relabel.q_thresh,
+            "normalize": cfg.relabel.normalize, "mean_segment": float(seg.mean()),
             "seconds_lockstep": med["lockstep"], "seconds_per_demo": med["per_demo"],
             "seconds_per_candidate": med["per_candidate"],
             "ratio": med["per_candidate"] / med["lockstep"], "ratio_per_demo": med["per_candidate"] / med["per_demo"],

@@ -76,19 +76,21 @@ NOT_VARIANT = frozenset({"seed", "demos", "threads", "bf16", "eval_every", "eval
 
 
 def algo_label(cfg: dict[str, Any]) -> str:
-    """The algo name, with the config fields that differ from its preset (``pear-irl+il_high=bc``), so that
-    a tuned or ablated run is never pooled with the preset's seeds."""
-    from pear.learn.presets import TrainConfig, resolve  # lazy: presets import torch, which a plain report does not need
+    """The algo name, with the config fields that differ from its preset (``pear-irl+il_high=bc``, flat
+    names), so that a tuned or ablated run is never pooled with the preset's seeds."""
+    from pear.learn.config import TrainConfig  # lazy: the learning core imports torch, which a report needs not
+    from pear.learn.presets import resolve
 
-    # a field missing from a run's config did not exist when it ran: it ran at the field's default (the
-    # behaviour before the field), whatever the preset sets now, as loading the config also reads it
-    cfg = {**json.loads(TrainConfig().to_json()), **cfg}
     algo = str(cfg.get("algo"))
     try:
-        base = json.loads(resolve(algo, str(cfg.get("env")), str(cfg.get("preset", "cpu"))).to_json())
+        # a field missing from a run's config did not exist when it ran: it ran at the field's default (the
+        # behaviour before the field), whatever the preset sets now, as loading the config also reads it
+        run = TrainConfig.from_dict(cfg).flat()
+        base = resolve(algo, run["env"], run["preset"]).flat()
     except UsageError:
         return algo
-    diffs = [f"{k}={cfg[k]}" for k in sorted(cfg) if k in base and k not in NOT_VARIANT and cfg[k] != base[k]]
+    shown = lambda v: list(v) if isinstance(v, tuple) else v  # noqa: E731 (labels keep the JSON spelling)
+    diffs = [f"{k}={shown(run[k])}" for k in sorted(run) if k not in NOT_VARIANT and run[k] != base[k]]
     return "+".join([algo, *diffs])
 
 

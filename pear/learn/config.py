@@ -1,0 +1,256 @@
+"""Training configuration: small dataclasses, one per part of the agent, nested in :class:`TrainConfig`.
+
+Every field has a one-line help string (shown by ``pear train --show-config``). A field is named two
+ways on the command line: dotted, ``--set imitation.psi=0.05``, and by its flat name, ``--set psi=0.05``,
+the name run folders have always used (``config.json`` of older runs is flat and still loads). Where the
+values of the presets came from is in docs/learning.md, not here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from typing import Any, Iterator
+
+from pear.errors import UsageError
+from pear.learn.relabel import CHOICES as RELABEL_CHOICES
+from pear.learn.sac import SACConfig
+
+
+def _f(default: Any, help: str, flat: str | None = None) -> Any:
+    """A config field with its help string and, where it differs from the field's name, its flat name."""
+    meta = {"help": help, **({"flat": flat} if flat else {})}
+    if isinstance(default, (list, dict, tuple)):
+        return field(default_factory=lambda: default, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass
+class StructureConfig:
+    """How the agent is built: levels, period, action space of the high level, exploration."""
+
+    levels: int = _f(2, "1 = flat agent, 2 = hierarchical (the high level proposes a subgoal every c steps)")
+    c: int = _f(0, "high-level period in env steps; 0 = the environment's c")
+    primitives: bool = _f(False, "RAPS: one agent step is one parameterised primitive run for at most c env steps; "
+                          "needs il=none")
+    subgoal_range: float = _f(0.0, "high-level action: 0 = a point of the goal box (paper); r > 0 = an offset of at "
+                              "most r (m) per axis from the achieved goal (HIRO's relative subgoals)")
+    random_eps: float = _f(0.0, "probability of a uniformly random action or subgoal in training episodes")
+    miss_penalty: float = _f(0.0, "extra high-level reward subtracted when the low level misses its subgoal (hier-neg)")
+    hindsight_action: bool = _f(False, "HAC: the high level stores the goal reached after c steps as its action")
+    subgoal_test: float = _f(0.0, "HAC: probability that a training subgoal is tested (missed: penalty -c, no "
+                             "bootstrap); 0 = off")
+    high_q_low: str = _f("gamma", "lower bound of the high level's clipped targets: gamma = -1/(1-gamma), c = -c (HAC)")
+    augment: str = _f("none", "training-row augmentation by the env's symmetries: none, reflect (mirrors), dihedral "
+                      "(mirrors and transposes); needs env.reflect")
+
+
+@dataclass
+class ReplayConfig:
+    """What each gradient step sees, and how many there are."""
+
+    batch_size: int = _f(256, "rows per gradient step, online and expert together")
+    expert_fraction: float = _f(0.125, "fraction of each batch drawn from the expert rows")
+    buffer_size: int = _f(500_000, "online replay capacity in transitions (low level; the high level gets "
+                          "buffer_size // c)")
+    her_k: int = _f(4, "HER 'future' relabeling ratio k (relabeled per real goal); 0 = off")
+    updates_per_episode: int = _f(10, "gradient steps per level after each training episode")
+
+
+@dataclass
+class ImitationConfig:
+    """The imitation term on the actors, or the discriminator that replaces the env's reward (DAC)."""
+
+    term: str = _f("irl", "imitation term at both levels: none, bc (behaviour cloning), irl (GAIL)", flat="il")
+    term_high: str = _f("", "the high level's own imitation term; empty = the same as term", flat="il_high")
+    psi: float = _f(0.005, "weight psi of the imitation term in the actor loss")
+    psi_high: float = _f(0.0, "psi of the high level alone; 0 = psi (the paper: one psi for both levels)")
+    bc_only: bool = _f(False, "no RL: the actors learn from the BC term alone (bc, hbc)")
+    bc_qfilter: bool = _f(False, "BC only on rows where the critic prefers the expert's action (authors' code)")
+    disc_lr: float = _f(1e-3, "discriminator learning rate")
+    disc_gp: float = _f(0.0, "weight of a zero-centred gradient penalty on the discriminators; 0 = off")
+    gan_beta1: float = _f(0.9, "Adam beta1 of the discriminators and of the actors they train (GAN practice: 0.5)")
+    reward_source: str = _f("env", "critic reward: env (sparse, HER-relabeled) or discriminator (DAC)")
+
+
+@dataclass
+class RelabelConfig:
+    """Subgoal supervision from the demos: the dataset D_g and how it is rebuilt (SPEC §4)."""
+
+    mode: str = _f("adaptive", "subgoal supervision: adaptive (the critic's reachability), fixed (every k "
+                   "steps), none", flat="relabel")
+    window: int = _f(0, "k of mode=fixed in env steps; 0 = c")
+    q_thresh: float = _f(0.0, "adaptive threshold Q_thresh (on the normalised scale unless normalize=false)")
+    normalize: bool = _f(True, "normalise each demo's scores to [0, 100] before the threshold (paper)",
+                         flat="relabel_normalize")
+    choose: str = _f("last_reachable", "subgoal at a failing score: last_reachable (paper) or first_failing "
+                     "(authors' code)", flat="relabel_choose")
+    action: str = _f("prev", "action scored: prev = pi_L(s_{i-1}, s_i) (paper), init = pi_L(s_init, s_i) "
+                     "(authors' code)", flat="relabel_action")
+    cap: int = _f(0, "most candidates per segment; 0 = c (authors' code), -1 = no cap (paper)",
+                  flat="relabel_window")
+    repopulate_every: int = _f(2500, "rebuild D_g with the current critic every p env steps; 0 = build once")
+
+
+@dataclass
+class MarginConfig:
+    """The margin objective on out-of-distribution subgoals (a CQL-like term on a critic)."""
+
+    on: bool = _f(True, "margin objective on or off", flat="margin")
+    level: str = _f("low", "critic that gets the term: low (paper) or high (authors' code)", flat="margin_level")
+    weight: float = _f(0.05, "weight of the margin term", flat="margin_weight")
+
+
+@dataclass
+class EvalConfig:
+    """The evaluation grid: deterministic actor on fixed configurations of the test and train splits."""
+
+    every: int = _f(10_000, "env steps between evaluations (the metrics grid)", flat="eval_every")
+    episodes: int = _f(50, "test-split configurations per grid evaluation", flat="eval_episodes")
+    train_episodes: int = _f(20, "train-split configurations per evaluation", flat="eval_train_episodes")
+    final_episodes: int = _f(100, "test-split configurations of the final evaluation", flat="final_eval_episodes")
+    fork: bool = _f(True, "grid evaluations in a forked child at nice 19 while training goes on (Linux); same "
+                    "metrics", flat="eval_async")
+    snapshots: bool = _f(True, "save the policy's weights at every evaluation (snapshots/step_<env_steps>.pt)")
+
+
+@dataclass
+class TrainConfig:
+    """One training run: what to train on, for how long, and the settings of each part."""
+
+    algo: str = _f("pear-irl", "algorithm (`pear algos` lists them)")
+    env: str = _f("maze", "environment short name, or module:Class of a custom env with the same contract")
+    seed: int = _f(0, "seed of networks, exploration, replay sampling and training configurations")
+    preset: str = _f("cpu", "size preset: cpu (minutes on 2 cores) or paper (the paper's sizes)")
+    demos: str = _f("", "HDF5 demo file; its train split is used")
+    n_demos: int = _f(100, "use at most this many successful train demos")
+    demo_tail: int = _f(-1, "keep this many steps of each demo after its first success; -1 = all")
+    steps: int = _f(100_000, "total environment steps of training")
+    train_configs: str = _f("pool", "configurations of the training episodes: pool (the 100 of the train split) or "
+                            "fresh (a new draw each episode, outside the valid and test splits)")
+    threads: int = _f(1, "torch intra-op threads of this run")
+    norm_inputs: str = _f("all", "statistics of the input normalisers: all (demo and online inputs) or demos "
+                          "(the demos' only, fixed)")
+    structure: StructureConfig = field(default_factory=StructureConfig)
+    sac: SACConfig = field(default_factory=SACConfig)
+    replay: ReplayConfig = field(default_factory=ReplayConfig)
+    imitation: ImitationConfig = field(default_factory=ImitationConfig)
+    relabel: RelabelConfig = field(default_factory=RelabelConfig)
+    margin: MarginConfig = field(default_factory=MarginConfig)
+    eval: EvalConfig = field(default_factory=EvalConfig)
+
+    def to_json(self) -> str:
+        return json.dumps(dataclasses.asdict(self), indent=2)
+
+    def flat(self) -> dict[str, Any]:
+        """Every field by its flat name (the keys of older run folders' config.json and of variant labels)."""
+        return {name: value for name, _, value, _ in self.fields()}
+
+    def fields(self) -> Iterator[tuple[str, str, Any, str]]:
+        """(flat name, dotted name, value, help) of every field, top-level fields first, then group by group."""
+        for f in dataclasses.fields(self):
+            if f.name in GROUPS:
+                group = getattr(self, f.name)
+                for g in dataclasses.fields(group):
+                    yield (g.metadata.get("flat", g.name), f"{f.name}.{g.name}", getattr(group, g.name),
+                           g.metadata.get("help", ""))
+            else:
+                yield f.name, f.name, getattr(self, f.name), f.metadata.get("help", "")
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "TrainConfig":
+        """A config from nested groups (``{"sac": {"lr": ...}}``), dotted or flat names, or any mix of
+        them (older run folders are flat); fields not given take their defaults."""
+        values = coerce(flatten(d))
+        for key, allowed in CHOICES.items():
+            if key in values and values[key] not in allowed:
+                choices = ", ".join(map(repr, allowed))
+                raise UsageError(f"bad value for {key}: {values[key]!r}; choose one of: {choices}")
+        top: dict[str, Any] = {}
+        groups: dict[str, dict[str, Any]] = {g: {} for g in GROUPS}
+        for name, value in values.items():
+            group, attr = FIELDS[name]
+            (groups[group] if group else top)[attr] = value
+        return cls(**top, **{g: GROUP_TYPES[g](**kw) for g, kw in groups.items()})
+
+
+#: the nested groups of TrainConfig and their classes
+GROUP_TYPES: dict[str, type] = {f.name: f.default_factory for f in dataclasses.fields(TrainConfig)  # type: ignore[misc]
+                                if f.default_factory is not dataclasses.MISSING}
+GROUPS = tuple(GROUP_TYPES)
+#: flat name -> (group or "" for a top-level field, attribute name in it)
+FIELDS: dict[str, tuple[str, str]] = {}
+#: flat name -> its annotation as written ("int", "tuple[int, ...]", "float | None", ...)
+TYPES: dict[str, str] = {}
+for _f_ in dataclasses.fields(TrainConfig):
+    if _f_.name in GROUP_TYPES:
+        for _g in dataclasses.fields(GROUP_TYPES[_f_.name]):
+            FIELDS[_g.metadata.get("flat", _g.name)] = (_f_.name, _g.name)
+            TYPES[_g.metadata.get("flat", _g.name)] = str(_g.type)
+    else:
+        FIELDS[_f_.name], TYPES[_f_.name] = ("", _f_.name), str(_f_.type)
+assert len(FIELDS) == sum(len(dataclasses.fields(t)) for t in (TrainConfig, *GROUP_TYPES.values())) - len(GROUPS), \
+    "two config fields share a flat name"
+#: dotted name -> flat name
+DOTTED: dict[str, str] = {f"{g}.{a}" if g else a: flat for flat, (g, a) in FIELDS.items()}
+
+#: the string fields with a fixed set of values (checked by TrainConfig.from_dict: a --set typo is a usage error)
+CHOICES: dict[str, tuple[str, ...]] = {
+    "il": ("none", "bc", "irl"), "il_high": ("", "none", "bc", "irl"), "relabel": ("adaptive", "fixed", "none"),
+    "relabel_choose": RELABEL_CHOICES, "relabel_action": ("prev", "init"),
+    "margin_level": ("low", "high"), "augment": ("none", "reflect", "dihedral"), "reward_source": ("env", "discriminator"),
+    "high_q_low": ("gamma", "c"), "train_configs": ("pool", "fresh"), "norm_inputs": ("all", "demos"),
+}
+
+
+def flatten(d: dict[str, Any]) -> dict[str, Any]:
+    """Nested groups and dotted names to flat names; UsageError on a name that is no field."""
+    out: dict[str, Any] = {}
+    for key, value in d.items():
+        if key in GROUP_TYPES and isinstance(value, dict):
+            for attr, v in value.items():
+                out[_flat_name(f"{key}.{attr}")] = v
+        else:
+            out[_flat_name(key)] = value
+    return out
+
+
+def _flat_name(key: str) -> str:
+    if key in FIELDS:
+        return key
+    if key in DOTTED:
+        return DOTTED[key]
+    raise UsageError(f"unknown config key {key!r} (`pear train --show-config` lists them)")
+
+
+def coerce(values: dict[str, Any]) -> dict[str, Any]:
+    """Check and convert values (from --set, JSON or a preset) to the fields' types; keys by flat name."""
+    out = {}
+    for k, v in values.items():
+        t = TYPES[k]
+        try:
+            if v is None or (isinstance(v, str) and v.lower() == "none" and t.endswith("| None")):
+                if not t.endswith("| None"):
+                    raise ValueError(v)
+                v = None
+            elif t.startswith("tuple"):
+                v = tuple(int(h) for h in (v if isinstance(v, (list, tuple)) else str(v).split(",")))
+            elif t == "bool":
+                if isinstance(v, str):
+                    if v.lower() not in ("true", "false", "1", "0"):
+                        raise ValueError(v)
+                    v = v.lower() in ("true", "1")
+                v = bool(v)
+            elif t == "int":
+                if isinstance(v, float) and not v.is_integer():
+                    raise ValueError(v)
+                v = int(v)
+            elif t.startswith("float"):
+                v = float(v)
+            elif t == "str":
+                v = str(v)
+        except (TypeError, ValueError) as exc:
+            raise UsageError(f"bad value for {k} ({t}): {v!r}") from exc
+        out[k] = v
+    return out
