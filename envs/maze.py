@@ -31,7 +31,7 @@ wall grid (121, 1 = wall). Grid convention: ``wall_grid()[i, j]`` is cell column
 grip-site xyz + the world xy of the four gate cells (left and right gate of the horizontal wall, lower
 and upper gate of the vertical wall), which also fix both walls: the same layout as a few smooth
 coordinates instead of 121 bits, for studying how far held-out layouts are a representation problem
-(results/README.md). ``obs_mode="ego"`` (292): grip-site xyz + the same wall grid seen from the gripper's
+(results/investigations.md). ``obs_mode="ego"`` (292): grip-site xyz + the same wall grid seen from the gripper's
 cell, a (2 EGO + 1)^2 = 17 x 17 window centred on it (cells outside the grid read as wall), flattened in
 the grid's order: every inner cell is in view from every inner cell, so it holds what the grid holds,
 but a gate beside the gripper is the same input wherever the gripper stands. Achieved goal: grip-site xyz.

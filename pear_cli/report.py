@@ -15,7 +15,7 @@ def register(app: typer.Typer) -> None:
 
 def report(
     runs: list[Path] = typer.Argument(..., help="Run folders, or folders containing run folders (searched recursively)."),
-    out: Path = typer.Option(Path("results/report"), "--out", "-o", help="Folder for figures and tables."),
+    out: Path = typer.Option(Path("results/reports/latest"), "--out", "-o", help="Folder for figures and tables."),
     subgoals: bool = typer.Option(False, "--subgoals", help="Also draw each run's proposed subgoals on a test "
                                   "scene, one panel per policy snapshot (hierarchical runs with 3-d goals; needs "
                                   "OSMesa); a run without snapshots draws its checkpoint."),

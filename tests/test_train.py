@@ -130,7 +130,7 @@ def test_resume_after_interruption_equals_uninterrupted(algo, over, demos, tmp_p
     t = Trainer(cfg, tmp_path / "cut")
     assert t.resume()
     assert strip_timing(t.run()) == strip_timing(full)
-    # one provenance entry per start; only the session that finished the run has its end
+    # one provenance entry per start; only the start that finished the run has its end
     starts = json.loads((tmp_path / "cut" / PROVENANCE).read_text())["starts"]
     assert len(starts) == 2 and "finished" not in starts[0] and starts[1]["cpu_seconds"] > 0
 

@@ -2,7 +2,7 @@
 
 A result that cannot be traced to the code and the machine that produced it cannot be checked, and on
 these CPUs the same seed reproduces bit for bit only on the same kind of machine. :func:`record` gives one
-entry per start of a run (a resumed run gets one per session), which the trainer appends to the run
+entry per start of a run (a resumed run gets one per start), which the trainer appends to the run
 folder's ``provenance.json``.
 """
 

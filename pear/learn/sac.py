@@ -197,8 +197,8 @@ class SAC(nn.Module):
         self.critic_target = TwinQ(obs_dim + act_dim, cfg.hidden)
         self.critic_target.load_state_dict(self.critic.state_dict())
         self.critic_target.requires_grad_(False)
-        # the deterministic policy oscillates between updates (pick: test success 0.84 -> 0.30 within 5k env
-        # steps); a slow average of its weights acts instead, as the EMA generator of GAN practice
+        # the deterministic policy can swing from one update to the next (docs/learning.md, actor_avg); a slow
+        # average of its weights acts instead, as the EMA generator of GAN practice
         self.actor_avg = copy.deepcopy(self.actor).requires_grad_(False) if cfg.actor_avg > 0 else None
         self.log_alpha = nn.Parameter(torch.tensor(math.log(cfg.alpha) if cfg.alpha > 0 else -math.inf),
                                       requires_grad=cfg.autotune)

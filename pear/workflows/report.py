@@ -69,8 +69,8 @@ def env_label(path: Path, env: str) -> str:
     return "+".join([env, *(f"{k}={v}" for k, v in sorted(kwargs.items()))])
 
 
-#: config fields that do not change what is learned, so seeds pool across them (bf16 autocast is measured to
-#: learn the same as fp32: docs/learning.md); every other field that differs from the preset names a variant
+#: config fields that do not change what is learned, so seeds pool across them (bf16 autocast: docs/learning.md);
+#: every other field that differs from the preset names a variant
 NOT_VARIANT = frozenset({"seed", "demos", "threads", "bf16", "eval_every", "eval_episodes", "eval_train_episodes",
                          "final_eval_episodes", "snapshots", "eval_async"})
 
