@@ -26,10 +26,12 @@ def eval_run(
     from pear.learn.evaluation import evaluate
     from pear.learn.trainer import load_run
 
-    if split not in ("train", "valid", "test"):
-        raise UsageError(f"split must be train, valid or test, got {split!r}")
-    if not 1 <= episodes <= 100:
-        raise UsageError(f"episodes must be in [1, 100] (configurations per split), got {episodes}")
+    from pear.splits import SPLIT_SIZE, SPLITS
+
+    if split not in SPLITS:
+        raise UsageError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
+    if not 1 <= episodes <= SPLIT_SIZE:
+        raise UsageError(f"episodes must be in [1, {SPLIT_SIZE}] (configurations per split), got {episodes}")
     trainer, cfg = load_run(run)
     result = {"run": str(run), "algo": cfg.algo, "env": cfg.env, "env_steps": trainer.env_steps, "split": split}
     result |= evaluate(trainer.eval_env, trainer.agent, split, episodes)
