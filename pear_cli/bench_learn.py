@@ -43,7 +43,8 @@ def bench_update(
     repeats: int = typer.Option(5, "--repeats", help="Interleaved repeats; medians are reported."),
     threads: int = typer.Option(1, "--threads", help="torch threads for both."),
     bf16: Optional[bool] = typer.Option(None, "--bf16/--no-bf16", help="Also measure ours with bf16 autocast "
-                                        "\\[default: where the CPU has native bf16, as the cpu preset]."),
+                                        "\\[default: where the device has native bf16, as the cpu preset]."),
+    device: str = typer.Option("cpu", "--device", help="Where both SACs run: auto, cpu, cuda or cuda:N."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Gradient updates/s of PEAR's SAC vs Stable-Baselines3's SAC.train(), same sizes, batch and threads."""
@@ -54,7 +55,7 @@ def bench_update(
         widths = tuple(int(h) for h in hidden.split(","))
     except ValueError:
         raise UsageError(f"--hidden expects comma-separated integers, got {hidden!r}") from None
-    result = run(obs_dim, act_dim, widths, batch, updates, repeats, threads, bf16)
+    result = run(obs_dim, act_dim, widths, batch, updates, repeats, threads, bf16, device=device)
     _show(f"bench update (medians of {repeats})", result, as_json)
 
 

@@ -13,6 +13,8 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from pear.errors import UsageError
 
+DEVICE_HELP = ("Where the networks run: auto (CUDA when torch sees a GPU, else the CPU), cpu, cuda or cuda:N; "
+               "the envs step on the CPU.")
 #: progress bars and tables for people go to stderr, so that stdout stays clean for --json pipelines
 err_console = Console(stderr=True)
 out_console = Console()

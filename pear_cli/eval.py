@@ -8,7 +8,7 @@ import typer
 from rich.table import Table
 
 from pear.errors import UsageError
-from pear_cli.common import out_console, print_json
+from pear_cli.common import DEVICE_HELP, out_console, print_json
 
 
 def register(app: typer.Typer) -> None:
@@ -19,10 +19,12 @@ def eval_run(
     run: Path = typer.Option(..., "--run", help="Run folder written by `pear train`."),
     split: str = typer.Option("test", "--split", help="Configuration split: test, valid or train."),
     episodes: int = typer.Option(100, "--episodes", "-n", help="Episodes (configurations 0..n-1 of the split)."),
+    device: str = typer.Option("auto", "--device", help=DEVICE_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Deterministic actor on configurations of a split: success rate, and the mean distance between each
     proposed subgoal and the achieved goal c steps later (non-stationarity, hierarchical agents only)."""
+    from pear.learn.device import resolve_device
     from pear.learn.evaluation import evaluate
     from pear.learn.trainer import load_run
 
@@ -32,7 +34,7 @@ def eval_run(
         raise UsageError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
     if not 1 <= episodes <= SPLIT_SIZE:
         raise UsageError(f"episodes must be in [1, {SPLIT_SIZE}] (configurations per split), got {episodes}")
-    trainer, cfg = load_run(run)
+    trainer, cfg = load_run(run, device=resolve_device(device))
     result = {"run": str(run), "algo": cfg.algo, "env": cfg.env, "env_steps": trainer.env_steps, "split": split}
     result |= evaluate(trainer.eval_env, trainer.agent, split, episodes)
     if as_json:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from pear_cli.common import out_console, print_json
+from pear_cli.common import DEVICE_HELP, out_console, print_json
 
 
 def register(app: typer.Typer) -> None:
@@ -17,12 +17,14 @@ def relabel(
     run: Path = typer.Option(..., "--run", help="Run folder written by `pear train` (hierarchical algorithms)."),
     demos: Path = typer.Option(..., "--demos", help="Demo HDF5 file (train split is relabeled)."),
     out: Path = typer.Option(..., "--out", "-o", help="Output D_g HDF5 file."),
+    device: str = typer.Option("auto", "--device", help=DEVICE_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print a JSON summary."),
 ) -> None:
     """Relabel demos with the run's checkpoint (its relabel settings) and write D_g with the Q values used."""
+    from pear.learn.device import resolve_device
     from pear.workflows.relabel import relabel_run
 
-    summary = relabel_run(run, demos, out)
+    summary = relabel_run(run, demos, out, device=resolve_device(device))
     if as_json:
         print_json(summary)
     else:

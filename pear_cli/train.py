@@ -10,7 +10,7 @@ from rich.table import Table
 
 from pear.errors import UsageError
 from pear.learn.algos import ALGOS
-from pear_cli.common import err_console, out_console, parse_sets, print_json, progress_bar
+from pear_cli.common import DEVICE_HELP, err_console, out_console, parse_sets, print_json, progress_bar
 
 if TYPE_CHECKING:
     from pear.learn.config import TrainConfig
@@ -34,15 +34,18 @@ def train(
                                              "or dotted name: psi=0.05, imitation.psi=0.05 (repeatable)."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Run folder \\[default: runs/<algo>-<env>-s<seed>]."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run folder's checkpoint."),
+    device: str = typer.Option("auto", "--device", help=DEVICE_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print the metrics rows as JSON (no progress bar)."),
     show_config: bool = typer.Option(False, "--show-config", help="Print the resolved configuration (every field, "
                                      "its value and what it does) and exit without training; with --json as JSON."),
 ) -> None:
     """Train with the one shared loop; writes config.json, metrics.jsonl and checkpoint.pt to the run folder."""
+    from pear.learn.device import resolve_device
     from pear.learn.presets import resolve
     from pear.learn.run_folder import CHECKPOINT
     from pear.learn.trainer import Trainer
 
+    dev = resolve_device(device)
     overrides = parse_sets(sets)
     overrides["seed"] = seed
     if steps is not None:
@@ -51,14 +54,14 @@ def train(
         demos = Path("data", f"{env}_demos.h5")
     if demos is not None:
         overrides["demos"] = str(demos)
-    cfg = resolve(algo, env, preset, overrides)
+    cfg = resolve(algo, env, preset, overrides, device=dev)
     if show_config:
         _print_config(cfg, as_json)
         return
     out = out or Path("runs") / f"{algo}-{env}-s{seed}"
     if (out / CHECKPOINT).exists() and not resume:
         raise UsageError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
-    trainer = Trainer(cfg, out)
+    trainer = Trainer(cfg, out, device=dev)
     resumed = trainer.resume() if resume else False
     with progress_bar(disable=as_json) as bar:
         task = bar.add_task(f"train {algo} on {env}", total=cfg.steps, completed=trainer.env_steps,

@@ -253,8 +253,9 @@ def test_buffer_bonus_is_added_whatever_the_goal():
 def test_cpu_preset_uses_bf16_only_where_the_cpu_has_it(monkeypatch):
     """bf16 "auto" in the cpu preset resolves to the CPU's native support; paper stays fp32; --set wins."""
     import pear.learn.presets as presets
+    import pear.learn.sac
     for native in (True, False):
-        monkeypatch.setattr(presets, "native_bf16", lambda: native)
+        monkeypatch.setattr(pear.learn.sac, "native_bf16", lambda: native)
         assert presets.resolve("pear-bc", "pick", "cpu").sac.bf16 is native
         assert presets.resolve("pear-bc", "pick", "cpu", {"bf16": "false"}).sac.bf16 is False
         assert presets.resolve("pear-bc", "pick", "paper").sac.bf16 is False

@@ -425,3 +425,47 @@ def test_fresh_training_configurations(demos, tmp_path):
     rows = trainer.run()
     assert trainer.env.configuration == ("custom", -1)
     assert strip_timing(Trainer(resolve("pear-bc", "maze", "cpu", over), tmp_path / "b").run()) == strip_timing(rows)
+
+
+def test_device_cpu_is_todays_run_and_cuda_without_a_gpu_is_a_usage_error(demos, tmp_path, capsys):
+    """--device cpu trains exactly what the default did; asking for CUDA where torch sees none is one line,
+    exit 2, before any work (train, eval, relabel, bench update)."""
+    argv = lambda out, *extra: ["train", "--algo", "pear-bc", "--env", ENV, "--demos", str(demos), "--out", str(out),
+                                "--json", *_sets(SMALL), *extra]
+    assert cli(argv(tmp_path / "default")) == 0 and cli(argv(tmp_path / "cpu", "--device", "cpu")) == 0
+    rows = lambda out: strip_timing([json.loads(x) for x in (out / METRICS).read_text().splitlines()])
+    assert rows(tmp_path / "default") == rows(tmp_path / "cpu")
+    starts = json.loads((tmp_path / "cpu" / PROVENANCE).read_text())["starts"]
+    assert starts[0]["machine"]["device"] == "cpu"
+    if torch.cuda.is_available():
+        pytest.skip("this machine has CUDA")
+    capsys.readouterr()
+    for cmd in (argv(tmp_path / "gpu", "--device", "cuda"),
+                ["eval", "--run", str(tmp_path / "cpu"), "--device", "cuda"],
+                ["relabel", "--run", str(tmp_path / "cpu"), "--demos", str(demos), "--out", str(tmp_path / "dg.h5"),
+                 "--device", "cuda:0"],
+                ["bench", "update", "--updates", "1", "--repeats", "1", "--device", "cuda"]):
+        assert cli(cmd) == 2, cmd
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("error: --device cuda") and "no CUDA device" in err[0]
+    assert not (tmp_path / "gpu").exists() and not (tmp_path / "dg.h5").exists()
+    assert cli(argv(tmp_path / "bad", "--device", "tpu")) == 2
+
+
+def test_checkpoints_load_onto_the_requested_device(demos, tmp_path, monkeypatch):
+    """Every checkpoint and snapshot read maps its tensors onto the device asked for, so a run saved on a
+    GPU loads on a CPU and the reverse."""
+    import pear.learn.run_folder
+    import pear.learn.trainer
+    from pear.learn.run_folder import list_snapshots, load_snapshot
+    from pear.learn.trainer import load_run
+
+    Trainer(_cfg("pear-irl", demos), tmp_path / "run").run()
+    seen = []
+    real = torch.load
+    monkeypatch.setattr(torch, "load", lambda *a, **kw: seen.append(kw.get("map_location")) or real(*a, **kw))
+    trainer, _ = load_run(tmp_path / "run", device="cpu")
+    assert Trainer(_cfg("pear-irl", demos), tmp_path / "run", device="cpu").resume()
+    load_snapshot(list_snapshots(tmp_path / "run")[-1][1])
+    assert seen == [torch.device("cpu"), torch.device("cpu"), "cpu"]
+    assert all(p.device.type == "cpu" for p in trainer.agent.low.sac.parameters())

@@ -26,6 +26,8 @@ from pear.learn.relabel import (DemoArrays, ManyScore, SubgoalData, adaptive_sub
                           build_subgoal_data, fixed_window_subgoals)
 from pear.learn.sac import SAC, SACConfig
 
+CPU = torch.device("cpu")
+
 
 @dataclass
 class EnvSpec:
@@ -72,24 +74,25 @@ class Level:
 
     def __init__(self, obs_dim: int, goal_dim: int, act_dim: int, sac_cfg: SACConfig, cfg: TrainConfig,
                  capacity: int, reward_fn: Callable, margin: bool, il: str | None = None,
-                 psi: float | None = None) -> None:
+                 psi: float | None = None, device: torch.device = CPU) -> None:
         """``il``, ``psi``: this level's imitation term and its weight (default: the config's ``imitation``
-        group, ``term`` and ``psi``)."""
+        group, ``term`` and ``psi``); ``device``: where its networks and batches live."""
         x_dim = obs_dim + goal_dim
         il = cfg.imitation.term if il is None else il
-        self.cfg = cfg
-        self.norm = Normalizer(x_dim)
+        self.cfg, self.device = cfg, device
+        self.norm = Normalizer(x_dim).to(device)
         if cfg.imitation.reward_source == "discriminator" and il != "irl":
             raise UsageError("reward_source=discriminator needs il=irl (the discriminator gives the reward)")
         dac = cfg.imitation.reward_source == "discriminator"
         if il == "irl" and not dac:  # the actor is the discriminator's generator
             sac_cfg = dataclasses.replace(sac_cfg, actor_beta1=cfg.imitation.gan_beta1)
-        self.sac = SAC(x_dim, act_dim, sac_cfg)
+        self.sac = SAC(x_dim, act_dim, sac_cfg, device)
         im = cfg.imitation
         self.terms = make_terms(il, im.psi if psi is None else psi, x_dim, act_dim, q_filter=im.bc_qfilter,
                                 disc_hidden=tuple(cfg.sac.hidden), disc_lr=im.disc_lr, disc_gp=im.disc_gp,
                                 margin_weight=cfg.margin.weight if margin else None,
                                 disc_negatives="online" if dac else "policy", disc_beta1=im.gan_beta1)
+        self.terms.to(device)  # in place: the terms' optimisers keep their parameters
         #: DAC: the discriminator whose reward replaces the env's in every critic batch
         self.reward_term = next(t for t in self.terms if isinstance(t, GAILTerm)) if dac else None
         self.buffer = HERBuffer(capacity, obs_dim, goal_dim, act_dim, reward_fn, cfg.replay.her_k)
@@ -97,21 +100,23 @@ class Level:
         #: maps the raw rows of a batch (obs, goal, act, next_obs, ...) to augmented ones (set by the agent)
         self.augment: Callable[[dict[str, np.ndarray], np.random.Generator], dict[str, np.ndarray]] | None = None
 
+    def tensor(self, v: np.ndarray | torch.Tensor, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+        """An array on this level's device (one transfer)."""
+        return torch.as_tensor(v, dtype=dtype).to(self.device, non_blocking=True)
+
     def inputs(self, obs: np.ndarray, goal: np.ndarray) -> torch.Tensor:
-        x = torch.as_tensor(np.concatenate([obs, goal], -1), dtype=torch.float32)
-        return self.norm(x)
+        return self.norm(self.tensor(np.concatenate([obs, goal], -1)))
 
     def inputs_parts(self, obs: np.ndarray | torch.Tensor,
                      goal: np.ndarray | torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The two column blocks of :meth:`inputs`, normalised separately (the same values), so that rows
         of each can be paired by gathering."""
         k = obs.shape[-1]
-        as_t = lambda v: torch.as_tensor(v, dtype=torch.float32)
-        return self.norm(as_t(obs), slice(0, k)), self.norm(as_t(goal), slice(k, None))
+        return self.norm(self.tensor(obs), slice(0, k)), self.norm(self.tensor(goal), slice(k, None))
 
     def act(self, obs: np.ndarray, goal: np.ndarray, deterministic: bool) -> np.ndarray:
         actor = self.sac.eval_actor if deterministic else self.sac.actor
-        return actor.act(self.inputs(obs, goal), deterministic).numpy()
+        return actor.act(self.inputs(obs, goal), deterministic).cpu().numpy()
 
     def mean_action(self, x: torch.Tensor) -> torch.Tensor:
         return self.sac.actor.act(x, deterministic=True)
@@ -130,7 +135,7 @@ class Level:
         if self.augment is not None:
             b = self.augment(b, rng)
         with torch.no_grad():
-            t = {k: torch.from_numpy(v) for k, v in b.items()}
+            t = {k: torch.from_numpy(v).to(self.device, non_blocking=True) for k, v in b.items()}
             x = self.inputs(b["obs"], b["goal"])
             r = t["r"] if self.reward_term is None else self.reward_term.reward(x, t["act"])
             return {"x": x, "x2": self.inputs(b["next_obs"], b["goal"]), "a": t["act"], "r": r, "mask": t["mask"],
@@ -207,8 +212,9 @@ class _AgentBase:
 
     levels: list[Level]
 
-    def __init__(self, cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator) -> None:
-        self.cfg, self.spec, self.demos, self.rng = cfg, spec, list(demos), rng
+    def __init__(self, cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator,
+                 device: torch.device = CPU) -> None:
+        self.cfg, self.spec, self.demos, self.rng, self.device = cfg, spec, list(demos), rng, device
         self.relabel_seconds = 0.0
         if cfg.norm_inputs == "demos" and not self.demos:
             raise UsageError("norm_inputs=demos needs demos (--demos FILE.h5): the normalisers would have no statistics")
@@ -287,10 +293,11 @@ class FlatAgent(_AgentBase):
 
     level_names = ("flat",)
 
-    def __init__(self, cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator) -> None:
-        super().__init__(cfg, spec, demos, rng)
+    def __init__(self, cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator,
+                 device: torch.device = CPU) -> None:
+        super().__init__(cfg, spec, demos, rng, device)
         self.level = Level(spec.obs_dim, spec.goal_dim, spec.act_dim, level_sac(cfg), cfg, cfg.replay.buffer_size,
-                           spec.reward_fn, margin=False)
+                           spec.reward_fn, margin=False, device=device)
         self.levels = [self.level]
         self._set_augment(self.level)
         self.roll = _Rollout()
@@ -332,8 +339,9 @@ class HierarchicalAgent(_AgentBase):
 
     level_names = ("high", "low")
 
-    def __init__(self, cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator) -> None:
-        super().__init__(cfg, spec, demos, rng)
+    def __init__(self, cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator,
+                 device: torch.device = CPU) -> None:
+        super().__init__(cfg, spec, demos, rng, device)
         sac = level_sac(cfg)
         g = spec.goal_dim
         if not 0.0 <= cfg.structure.subgoal_test <= 1.0:
@@ -344,9 +352,9 @@ class HierarchicalAgent(_AgentBase):
         self.high = Level(spec.obs_dim, g, g, high_sac, cfg, max(cfg.replay.buffer_size // spec.c, spec.horizon + 1),
                           spec.reward_fn, margin=cfg.margin.on and cfg.margin.level == "high",
                           il=cfg.imitation.term_high or cfg.imitation.term,
-                          psi=cfg.imitation.psi_high or cfg.imitation.psi)
+                          psi=cfg.imitation.psi_high or cfg.imitation.psi, device=device)
         self.low = Level(spec.obs_dim, g, spec.act_dim, sac, cfg, cfg.replay.buffer_size, spec.reward_fn,
-                         margin=cfg.margin.on and cfg.margin.level == "low")
+                         margin=cfg.margin.on and cfg.margin.level == "low", device=device)
         self.levels = [self.high, self.low]
         self._set_augment(self.high, subgoals=True)
         self._set_augment(self.low)
@@ -452,13 +460,13 @@ class HierarchicalAgent(_AgentBase):
         hl = self.dg.hl
         obs, ag, goal, sub_e = hl["obs"][idx], hl["ag"][idx], hl["goal"][idx], hl["subgoal"][idx]
         with torch.no_grad():
-            u_pi = self.high.mean_action(self.high.inputs(obs, goal)).numpy()
+            u_pi = self.high.mean_action(self.high.inputs(obs, goal)).cpu().numpy()
             if level is self.low:
                 x_down, x_up = self.low.inputs(obs, self.to_goal(u_pi, ag)), self.low.inputs(obs, sub_e)
                 a_down, a_up = self.low.mean_action(x_down), self.low.mean_action(x_up)
             else:
                 x_down = x_up = self.high.inputs(obs, goal)
-                a_down, a_up = torch.from_numpy(u_pi), torch.from_numpy(self.to_unit(sub_e, ag))
+                a_down, a_up = self.high.tensor(u_pi), self.high.tensor(self.to_unit(sub_e, ag))
         batch.update(margin_x_down=x_down, margin_a_down=a_down, margin_x_up=x_up, margin_a_up=a_up)
 
     def subgoal_scorer(self) -> ManyScore:
@@ -480,15 +488,16 @@ class HierarchicalAgent(_AgentBase):
             d, init = np.array([r[0] for r in requests]), np.array([r[1] for r in requests])
             counts = np.array([len(r[2]) for r in requests])
             cand = np.concatenate([r[2] for r in requests])
-            own = torch.from_numpy(np.repeat(np.arange(len(requests)), counts))  # each candidate's request
-            x_init = obs_n[torch.from_numpy(states[d] + init)]
-            g = ag_n[torch.from_numpy(np.repeat(states[d], counts) + cand)]
+            index = lambda v: low.tensor(v, torch.int64)
+            own = index(np.repeat(np.arange(len(requests)), counts))  # each candidate's request
+            x_init = obs_n[index(states[d] + init)]
+            g = ag_n[index(np.repeat(states[d], counts) + cand)]
             with torch.no_grad():
                 if prev:
-                    a = a_prev[torch.from_numpy(np.repeat(states[d], counts) + cand - 1)]
+                    a = a_prev[index(np.repeat(states[d], counts) + cand - 1)]
                 else:
                     a = low.mean_action(torch.cat([x_init[own], g], -1))
-                q = low.sac.q_values_shared(x_init, own, g, a).numpy()
+                q = low.sac.q_values_shared(x_init, own, g, a).cpu().numpy()
             return np.split(q, np.cumsum(counts)[:-1])
 
         return score_many
@@ -496,8 +505,7 @@ class HierarchicalAgent(_AgentBase):
     def _demo_states(self) -> tuple[torch.Tensor, torch.Tensor]:
         """All demo states' observations and achieved goals, concatenated (float32, built once per run)."""
         if self._demo_rows is None:
-            cat = lambda key: torch.as_tensor(np.concatenate([getattr(d, key) for d in self.demos]),
-                                              dtype=torch.float32)
+            cat = lambda key: self.low.tensor(np.concatenate([getattr(d, key) for d in self.demos]))
             self._demo_rows = cat("obs"), cat("ag")
         return self._demo_rows
 
@@ -566,9 +574,10 @@ class HierarchicalAgent(_AgentBase):
         self.spec.goal_low, self.spec.goal_high = (np.asarray(b, np.float64) for b in state["goal_bounds"])
 
 
-def make_agent(cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator):
-    """The agent of ``cfg.structure.levels`` (1 = flat, 2 = hierarchical)."""
-    return (FlatAgent if cfg.structure.levels == 1 else HierarchicalAgent)(cfg, spec, demos, rng)
+def make_agent(cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator,
+               device: torch.device = CPU):
+    """The agent of ``cfg.structure.levels`` (1 = flat, 2 = hierarchical), its networks on ``device``."""
+    return (FlatAgent if cfg.structure.levels == 1 else HierarchicalAgent)(cfg, spec, demos, rng, device)
 
 
 def demo_arrays(episodes: Sequence[Any], n: int, tail: int = -1) -> list[DemoArrays]:

@@ -27,8 +27,8 @@ class Normalizer(nn.Module):
         """Add rows (n, dim) to the statistics and refresh mean/std."""
         rows = np.asarray(rows, dtype=np.float64).reshape(-1, self.sum.shape[0])
         self.count += rows.shape[0]
-        self.sum += torch.from_numpy(rows.sum(0))
-        self.sumsq += torch.from_numpy(np.square(rows).sum(0))
+        self.sum += torch.from_numpy(rows.sum(0)).to(self.sum.device)
+        self.sumsq += torch.from_numpy(np.square(rows).sum(0)).to(self.sum.device)
         mean = self.sum / self.count
         var = (self.sumsq / self.count - mean.square()).clamp_min(0.0)
         self.mean.copy_(mean.float())

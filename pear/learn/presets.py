@@ -10,10 +10,12 @@ from __future__ import annotations
 
 from typing import Any
 
+import torch
+
 from pear.errors import UsageError
 from pear.learn.algos import ALGOS
 from pear.learn.config import TrainConfig, coerce, flatten
-from pear.learn.sac import native_bf16
+from pear.learn.device import bf16_native
 
 
 #: the paper's per-environment values (SPEC §4): env steps, psi, p, Q_thresh
@@ -74,8 +76,10 @@ def preset_values(preset: str, env: str, il: str, builds_once: bool) -> dict[str
     return values
 
 
-def resolve(algo: str, env: str, preset: str = "cpu", overrides: dict[str, Any] | None = None) -> TrainConfig:
-    """Defaults <- the algorithm's values <- the preset's values on this env <- overrides (flat or dotted)."""
+def resolve(algo: str, env: str, preset: str = "cpu", overrides: dict[str, Any] | None = None,
+            device: str = "cpu") -> TrainConfig:
+    """Defaults <- the algorithm's values <- the preset's values on this env <- overrides (flat or dotted);
+    ``bf16="auto"`` resolves to whether ``device`` multiplies bf16 natively."""
     if algo not in ALGOS:
         raise UsageError(f"unknown algo {algo!r}; choose one of: {', '.join(ALGOS)}")
     if preset not in PRESETS:
@@ -89,5 +93,5 @@ def resolve(algo: str, env: str, preset: str = "cpu", overrides: dict[str, Any] 
     values.update(preset_values(preset, env, il, builds_once=algo_values.get("repopulate_every") == 0))
     values.update(overrides)
     if values.get("bf16") == "auto":
-        values["bf16"] = native_bf16()
+        values["bf16"] = bf16_native(torch.device(device))
     return TrainConfig.from_dict(coerce(values))

@@ -65,9 +65,11 @@ def now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
 
 
-def record(threads: int) -> dict[str, Any]:
-    """One provenance entry for a run starting now with ``threads`` torch threads."""
+def record(threads: int, device: Any = "cpu") -> dict[str, Any]:
+    """One provenance entry for a run starting now with ``threads`` torch threads, networks on ``device``."""
     import torch
+
+    from pear.learn.device import describe
 
     return {
         "started": now(),
@@ -76,7 +78,7 @@ def record(threads: int) -> dict[str, Any]:
         "versions": versions(),
         "python": platform.python_version(),
         "machine": {"cpu": cpu_model(), "cpus": os.cpu_count(), "platform": platform.platform(),
-                    "torch_threads": threads, "torch_bf16_native": _bf16()},
+                    "torch_threads": threads, "torch_bf16_native": _bf16(), "device": describe(torch.device(device))},
     }
 
 

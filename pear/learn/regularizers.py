@@ -72,7 +72,7 @@ class GAILTerm(LossTerm):
     def _penalty(self, x_e: torch.Tensor, a_e: torch.Tensor, x_n: torch.Tensor, a_n: torch.Tensor) -> torch.Tensor:
         """Zero-centred gradient penalty at interpolates of paired expert and negative rows (DAC's is the
         one-centred WGAN-GP); only inputs that differ are interpolated (actions alone for shared states)."""
-        eps = torch.rand(len(x_e), 1)
+        eps = torch.rand(len(x_e), 1, device=x_e.device)
         a_mix = (eps * a_e + (1 - eps) * a_n).requires_grad_()
         x_mix = x_e if x_n is x_e else (eps * x_e + (1 - eps) * x_n).requires_grad_()
         inputs = [a_mix] if x_mix is x_e else [x_mix, a_mix]

@@ -70,12 +70,12 @@ def list_snapshots(run: str | os.PathLike) -> list[tuple[int, Path]]:
     return sorted(found)
 
 
-def load_snapshot(path: str | os.PathLike) -> dict[str, Any]:
+def load_snapshot(path: str | os.PathLike, map_location: Any = "cpu") -> dict[str, Any]:
     """A snapshot written by the trainer: ``env_steps``, ``step`` (grid point) and ``policy`` (for the
     agent's ``load_policy_state``)."""
     import torch
 
     try:
-        return torch.load(path, weights_only=True)
+        return torch.load(path, weights_only=True, map_location=map_location)
     except Exception as exc:
         raise DataError(f"cannot read policy snapshot {path}: {exc}") from exc

@@ -189,9 +189,9 @@ class LossTerm(nn.Module):
 class SAC(nn.Module):
     """Actor, twin critics with targets, temperature; :meth:`update` does one gradient step of all."""
 
-    def __init__(self, obs_dim: int, act_dim: int, cfg: SACConfig) -> None:
+    def __init__(self, obs_dim: int, act_dim: int, cfg: SACConfig, device: torch.device | str = "cpu") -> None:
         super().__init__()
-        self.cfg = cfg
+        self.cfg, self.device = cfg, torch.device(device)
         self.actor = Actor(obs_dim, act_dim, cfg.hidden)
         self.critic = TwinQ(obs_dim + act_dim, cfg.hidden)
         self.critic_target = TwinQ(obs_dim + act_dim, cfg.hidden)
@@ -203,6 +203,7 @@ class SAC(nn.Module):
         self.log_alpha = nn.Parameter(torch.tensor(math.log(cfg.alpha) if cfg.alpha > 0 else -math.inf),
                                       requires_grad=cfg.autotune)
         self.target_entropy = cfg.target_entropy if cfg.target_entropy is not None else -float(act_dim)
+        self.to(self.device)  # before the optimiser: fused Adam keeps its state where the parameters are
         groups = [{"params": self.actor.parameters(), "betas": (cfg.actor_beta1, 0.999)},
                   {"params": self.critic.parameters()}]
         if cfg.autotune:
@@ -220,7 +221,7 @@ class SAC(nn.Module):
         return self.log_alpha.detach().exp()
 
     def _autocast(self):
-        return torch.autocast("cpu", dtype=torch.bfloat16) if self.cfg.bf16 else nullcontext()
+        return torch.autocast(self.device.type, dtype=torch.bfloat16) if self.cfg.bf16 else nullcontext()
 
     # ------------------------------------------------------------------ losses
     @torch.no_grad()

@@ -74,8 +74,10 @@ class Trainer:
     """Owns the env, the agent and the run folder; :meth:`run` trains to ``cfg.steps``."""
 
     def __init__(self, cfg: TrainConfig, out: str | os.PathLike, *, demos: Sequence[DemoArrays] | None = None,
-                 env_factory: Callable[[], Any] | None = None) -> None:
-        self.cfg, self.out = cfg, Path(out)
+                 env_factory: Callable[[], Any] | None = None, device: torch.device | str = "cpu") -> None:
+        """``device``: where the networks, optimisers and batches live (the envs step on the CPU); not part
+        of the config: a run continues on another device with the same numbers up to rounding."""
+        self.cfg, self.out, self.device = cfg, Path(out), torch.device(device)
         torch.set_num_threads(cfg.threads)
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
@@ -92,7 +94,7 @@ class Trainer:
             raise UsageError(f"train_configs=fresh needs an env that draws fresh configurations; {cfg.env} does not")
         self.demos = list(demos) if demos is not None else load_demos(cfg)
         self.spec = EnvSpec.from_env(self.env, self.demos, cfg.structure.c)
-        self.agent = make_agent(cfg, self.spec, self.demos, self.rng)
+        self.agent = make_agent(cfg, self.spec, self.demos, self.rng, self.device)
         self.env_steps = self.episodes = 0
         self.next_eval = 0
         self.next_repop = 0
@@ -143,7 +145,7 @@ class Trainer:
         if not path.exists():
             return False
         try:
-            state = torch.load(path, weights_only=False)
+            state = torch.load(path, weights_only=False, map_location=self.device)
         except Exception as exc:  # a torn or foreign file: the atomic writer never leaves one
             raise DataError(f"cannot read checkpoint {path}: {exc}") from exc
         # fields added since the run started take their defaults
@@ -177,7 +179,8 @@ class Trainer:
     def _start_eval(self) -> None:
         """Evaluate the last row's grid point: in a forked child (``eval_async``) or here and now."""
         self.pending_eval = True
-        if self.cfg.eval.fork and ForkedCall.available:
+        # a CUDA context does not survive fork: on a GPU the trainer evaluates in-process
+        if self.cfg.eval.fork and ForkedCall.available and self.device.type == "cpu":
             self._eval_job = ForkedCall(lambda: self._eval_fields(final=False))
         else:
             self._finish_eval(self._eval_fields(final=False))
@@ -205,7 +208,7 @@ class Trainer:
         atomic_write_text(self.out / CONFIG, cfg.to_json())
         env_file = {"env": cfg.env, "env_kwargs": self.env_kwargs}
         atomic_write_text(self.out / ENV_FILE, json.dumps(env_file, sort_keys=True))
-        add_provenance(self.out, provenance.record(cfg.threads))
+        add_provenance(self.out, provenance.record(cfg.threads, self.device))
         t0 = time.perf_counter() - self.wall
         if self.pending_eval:  # resumed from a checkpoint written while its row's evaluation ran
             self._start_eval()
@@ -267,8 +270,9 @@ class Trainer:
                 progress(self.env_steps, row)
 
 
-def load_run(run: str | os.PathLike, *, demos_path: str | None = None):
-    """(trainer, config) of a run folder with its checkpoint loaded, for eval and relabel."""
+def load_run(run: str | os.PathLike, *, demos_path: str | None = None, device: torch.device | str = "cpu"):
+    """(trainer, config) of a run folder with its checkpoint loaded onto ``device`` (whichever device it was
+    saved from), for eval and relabel."""
     run = Path(run)
     if not (run / CONFIG).exists() or not (run / CHECKPOINT).exists():
         raise UsageError(f"{run} is not a run folder (needs {CONFIG} and {CHECKPOINT})")
@@ -276,9 +280,9 @@ def load_run(run: str | os.PathLike, *, demos_path: str | None = None):
     if demos_path:
         cfg.demos = demos_path
     demos = load_demos(cfg) if cfg.demos and Path(cfg.demos).exists() else []
-    trainer = Trainer(cfg, run, demos=demos)
+    trainer = Trainer(cfg, run, demos=demos, device=device)
     try:
-        state = torch.load(run / CHECKPOINT, weights_only=False)
+        state = torch.load(run / CHECKPOINT, weights_only=False, map_location=trainer.device)
     except Exception as exc:
         raise DataError(f"cannot read checkpoint {run / CHECKPOINT}: {exc}") from exc
     trainer.load_state_dict(state)

@@ -25,19 +25,21 @@ def _median_rate(times: list[float], n: int) -> float:
 
 def bench_update(obs_dim: int = 40, act_dim: int = 4, hidden: tuple[int, ...] = (256, 256), batch: int = 256,
                  updates: int = 100, repeats: int = 5, threads: int = 1, bf16: bool | None = None,
-                 seed: int = 0) -> dict[str, Any]:
-    """Updates/s of our SAC in fp32, and with bf16 autocast (None: where the CPU has native bf16, as the cpu
-    preset decides), vs SB3 SAC.train(), same sizes."""
+                 seed: int = 0, device: str = "cpu") -> dict[str, Any]:
+    """Updates/s of our SAC in fp32, and with bf16 autocast (None: where the device has native bf16, as the
+    cpu preset decides), vs SB3 SAC.train(), same sizes, both on ``device``."""
     try:
         import gymnasium as gym
         from stable_baselines3 import SAC as SB3SAC
         from stable_baselines3.common.logger import configure
     except ImportError as exc:
         raise UsageError("pear bench update needs stable-baselines3 (pip install 'pear-hrl[bench]')") from exc
-    from pear.learn.sac import SAC, SACConfig, native_bf16
+    from pear.learn.device import bf16_native, describe, resolve_device
+    from pear.learn.sac import SAC, SACConfig
 
+    dev = resolve_device(device)
     if bf16 is None:
-        bf16 = native_bf16()
+        bf16 = bf16_native(dev)
     torch.set_num_threads(threads)
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
@@ -52,7 +54,7 @@ def bench_update(obs_dim: int = 40, act_dim: int = 4, hidden: tuple[int, ...] = 
         action_space = gym.spaces.Box(-1.0, 1.0, (act_dim,), np.float32)
 
     sb3 = SB3SAC("MlpPolicy", _Box(), learning_rate=1e-3, buffer_size=size, learning_starts=0, batch_size=batch,
-                 tau=0.05, gamma=0.98, ent_coef=0.05, policy_kwargs={"net_arch": list(hidden)}, device="cpu",
+                 tau=0.05, gamma=0.98, ent_coef=0.05, policy_kwargs={"net_arch": list(hidden)}, device=dev,
                  seed=seed)
     sb3.set_logger(configure(None, [""]))
     rb = sb3.replay_buffer
@@ -62,14 +64,15 @@ def bench_update(obs_dim: int = 40, act_dim: int = 4, hidden: tuple[int, ...] = 
     def ours(use_bf16: bool):
         cfg = SACConfig(hidden=tuple(hidden), lr=1e-3, gamma=0.98, tau=0.05, alpha=0.05, clip_target=False,
                         bf16=use_bf16)
-        sac = SAC(obs_dim, act_dim, cfg)
-        data = {"x": torch.from_numpy(obs), "x2": torch.from_numpy(nxt), "a": torch.from_numpy(act),
-                "r": torch.from_numpy(rew), "mask": torch.ones(size)}
+        sac = SAC(obs_dim, act_dim, cfg, dev)
+        data = {"x": obs, "x2": nxt, "a": act, "r": rew, "mask": np.ones(size, np.float32)}
 
         def run(n: int) -> None:
-            for _ in range(n):  # sample like a replay buffer does: random rows, gathered
-                idx = torch.from_numpy(rng.integers(size, size=batch))
-                sac.update({k: v[idx] for k, v in data.items()})
+            for _ in range(n):  # as the agents do: rows gathered on the CPU, one transfer per batch
+                idx = rng.integers(size, size=batch)
+                sac.update({k: torch.from_numpy(v[idx]).to(dev, non_blocking=True) for k, v in data.items()})
+            if dev.type == "cuda":
+                torch.cuda.synchronize(dev)
         return run
 
     runners = {"pear": ours(False), "sb3": lambda n: sb3.train(gradient_steps=n, batch_size=batch)}
@@ -87,7 +90,8 @@ def bench_update(obs_dim: int = 40, act_dim: int = 4, hidden: tuple[int, ...] = 
     out: dict[str, Any] = {"obs_dim": obs_dim, "act_dim": act_dim, "hidden": list(hidden), "batch": batch,
                            "threads": threads, "updates": updates, "repeats": repeats,
                            "pear_updates_per_s": rates["pear"], "sb3_updates_per_s": rates["sb3"],
-                           "ratio": rates["pear"] / rates["sb3"], "cpu_preset_bf16": native_bf16()}
+                           "ratio": rates["pear"] / rates["sb3"], "device": describe(dev),
+                           "preset_bf16": bf16_native(dev)}
     if bf16:
         out["pear_bf16_updates_per_s"] = rates["pear_bf16"]
         out["ratio_bf16"] = rates["pear_bf16"] / rates["sb3"]

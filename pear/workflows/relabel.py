@@ -10,7 +10,7 @@ import numpy as np
 from pear.errors import UsageError
 
 
-def relabel_run(run: Path, demos: Path, out: Path) -> dict[str, Any]:
+def relabel_run(run: Path, demos: Path, out: Path, device: Any = "cpu") -> dict[str, Any]:
     """Relabel the train-split demos of ``demos`` with the checkpoint of ``run`` (its relabel settings),
     write D_g with the Q values used to ``out``; returns a summary of what was written."""
     from pear.learn.agents import HierarchicalAgent
@@ -20,7 +20,7 @@ def relabel_run(run: Path, demos: Path, out: Path) -> dict[str, Any]:
 
     if not demos.exists():
         raise UsageError(f"demo file not found: {demos}")
-    trainer, cfg = load_run(run, demos_path=str(demos))
+    trainer, cfg = load_run(run, demos_path=str(demos), device=device)
     agent = trainer.agent
     if not isinstance(agent, HierarchicalAgent) or cfg.relabel.mode == "none":
         raise UsageError(f"{run} trains {cfg.algo}, which has no subgoal relabeling")
