@@ -72,7 +72,9 @@ class PearGoalEnv(gym.Env):
         self._goal = self._apply_config(self._config)
         mujoco.mj_forward(self.model, self.data)
         #: extra points drawn by render() (e.g. subgoals): list of (xyz, rgba)
-        self.render_markers: list[tuple[np.ndarray, tuple[float, float, float, float]]] = []
+        self.render_markers: list[tuple] = []
+        #: draw the scene without the arm (pictures of subgoals, where it would hide the table)
+        self.render_hide_arm = False
         obs = self._get_obs()
         self.observation_space = spaces.Dict(
             {k: spaces.Box(-np.inf, np.inf, shape=v.shape, dtype=np.float64) for k, v in obs.items()}
@@ -244,7 +246,8 @@ class PearGoalEnv(gym.Env):
 
     # ------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:
-        """RGB array of the scene with the goal (red) and any ``render_markers`` drawn as spheres."""
+        """RGB array of the scene with the goal (red) and any ``render_markers`` drawn as spheres
+        (``(position, rgba)`` or ``(position, rgba, radius)``)."""
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
@@ -252,18 +255,30 @@ class PearGoalEnv(gym.Env):
         cam = mujoco.MjvCamera()
         for key, value in self._camera().items():
             setattr(cam, key, value)
-        self._renderer.update_scene(self.data, camera=cam)
+        hidden = self._arm_geoms() if self.render_hide_arm else np.zeros(0, dtype=int)
+        alpha = self.model.geom_rgba[hidden, 3].copy()
+        self.model.geom_rgba[hidden, 3] = 0.0
+        try:
+            self._renderer.update_scene(self.data, camera=cam)
+        finally:
+            self.model.geom_rgba[hidden, 3] = alpha
         markers = [(p, (1.0, 0.1, 0.1, 0.8)) for p in self._goal_markers()] + list(self.render_markers)
         scene = self._renderer.scene
-        for pos, rgba in markers:
+        for pos, rgba, *radius in markers:  # (position, rgba[, radius in m, default 1.5 cm])
             if scene.ngeom >= scene.maxgeom:
                 break
             mujoco.mjv_initGeom(
-                scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE, np.array([0.015, 0, 0]),
+                scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE, np.array([radius[0] if radius else 0.015, 0, 0]),
                 np.asarray(pos, dtype=np.float64), np.eye(3).flatten(), np.asarray(rgba, dtype=np.float32),
             )
             scene.ngeom += 1
         return self._renderer.render()
+
+    def _arm_geoms(self) -> np.ndarray:
+        """Geoms that ``render_hide_arm`` hides: the robot's, fingers included (bodies named ``robot0:...``);
+        a picture marks where the gripper starts instead."""
+        names = [mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_BODY, int(b)) or "" for b in self.model.geom_bodyid]
+        return np.array([i for i, n in enumerate(names) if n.startswith("robot0:")], dtype=int)
 
     def close(self) -> None:
         if self._renderer is not None:

@@ -9,7 +9,9 @@ from pathlib import Path
 from typing import Any
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColumn, Task, TextColumn,
+                           TimeElapsedColumn, TimeRemainingColumn)
+from rich.text import Text
 
 from pear.errors import UsageError
 
@@ -20,11 +22,23 @@ err_console = Console(stderr=True)
 out_console = Console()
 
 
+class RateColumn(ProgressColumn):
+    """Units per second of a task that names its ``unit`` (e.g. env steps), from rich's recent samples."""
+
+    def render(self, task: Task) -> Text:
+        unit = task.fields.get("unit")
+        if not unit or not task.speed:
+            return Text("")
+        return Text(f"{task.speed:,.0f} {unit}/s", style="progress.data.speed")
+
+
 def progress_bar(disable: bool = False) -> Progress:
-    """A rich progress bar on stderr (transient; disabled for --json or when asked)."""
+    """A rich progress bar on stderr (transient; disabled for --json or when asked): done of total, a note
+    (e.g. the last test success), the rate, elapsed time and the estimated time left."""
     return Progress(
         TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[note]}"),
-        TimeElapsedColumn(), TimeRemainingColumn(), console=err_console, transient=True, disable=disable,
+        RateColumn(), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=err_console,
+        transient=True, disable=disable,
     )
 
 

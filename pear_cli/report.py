@@ -28,10 +28,12 @@ def report(
                                "row is added)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
 ) -> None:
-    """Plot test success (mean line, min-max band over seeds) and non-stationarity per env; write
-    summary.json / summary.md with final success mean, range and IQM with a 95% bootstrap CI; with
-    --subgoals, a picture per run of the subgoals its high level proposes at the start, middle and end of
-    training (paper Fig. 2)."""
+    """Plot test success (mean line, min-max band over seeds, final evaluation included) and
+    non-stationarity per env, rliable's performance profiles over envs and one figure per ablation axis;
+    write summary.json / summary.md (final success mean, range, IQM with a 95% stratified-bootstrap CI,
+    train success, the paper's number, minutes per run) and index.html, a page with every table and
+    figure and where each run came from; with --subgoals, a picture per run of the subgoals its high
+    level proposes at the start, middle and end of training (the paper's subgoal-evolution figure)."""
     offscreen_gl()
     from pear.errors import UsageError
     from pear.workflows.report import build_report, find_runs, markdown_table, subgoal_picture
@@ -40,16 +42,18 @@ def report(
         steps = [int(s) for s in snapshot_steps.split(",")] if snapshot_steps.strip() else None
     except ValueError:
         raise UsageError(f"--snapshot-steps takes comma-separated env steps, got {snapshot_steps!r}") from None
-    result = build_report(runs, out)
+    pictures = []
     if subgoals:
-        result["subgoal_pictures"] = [
-            subgoal_picture(r.path, Path(out) / f"subgoals_{r.env}_{r.algo}_s{r.seed}.png", index=index,
-                            steps=steps, width=width, height=height)
-            for r in find_runs(runs) if (r.path / "checkpoint.pt").exists()]
-        result["figures"] += [p["picture"] for p in result["subgoal_pictures"]]
+        out.mkdir(parents=True, exist_ok=True)
+        pictures = [subgoal_picture(r.path, out / f"subgoals_{r.env}_{r.algo}_s{r.seed}.png", index=index,
+                                    steps=steps, width=width, height=height)
+                    for r in find_runs(runs) if (r.path / "checkpoint.pt").exists()]
+    result = build_report(runs, out, pictures)
+    if subgoals:
+        result["subgoal_pictures"] = pictures
     if as_json:
         print_json(result)
         return
     out_console.print(markdown_table(result["summary"]))
-    for f in result["figures"] + result["tables"]:
+    for f in result["figures"] + result["tables"] + [result["page"]]:
         err_console.print(f"wrote {f}")

@@ -35,6 +35,9 @@ def train(
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Run folder \\[default: runs/<algo>-<env>-s<seed>]."),
     resume: bool = typer.Option(False, "--resume", help="Continue the run folder's checkpoint."),
     device: str = typer.Option("auto", "--device", help=DEVICE_HELP),
+    tensorboard: Optional[Path] = typer.Option(None, "--tensorboard", help="Also write every metrics row's numbers "
+                                               "to TensorBoard event files in this folder (pip install "
+                                               "'pear-hrl[tensorboard]')."),
     as_json: bool = typer.Option(False, "--json", help="Print the metrics rows as JSON (no progress bar)."),
     show_config: bool = typer.Option(False, "--show-config", help="Print the resolved configuration (every field, "
                                      "its value and what it does) and exit without training; with --json as JSON."),
@@ -61,10 +64,10 @@ def train(
     out = out or Path("runs") / f"{algo}-{env}-s{seed}"
     if (out / CHECKPOINT).exists() and not resume:
         raise UsageError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
-    trainer = Trainer(cfg, out, device=dev)
+    trainer = Trainer(cfg, out, device=dev, tensorboard=tensorboard)
     resumed = trainer.resume() if resume else False
     with progress_bar(disable=as_json) as bar:
-        task = bar.add_task(f"train {algo} on {env}", total=cfg.steps, completed=trainer.env_steps,
+        task = bar.add_task(f"train {algo} on {env}", total=cfg.steps, completed=trainer.env_steps, unit="env steps",
                             note="resumed" if resumed else "")
 
         def progress(step: int, row: dict | None) -> None:

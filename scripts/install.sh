@@ -17,7 +17,7 @@ fi
 .venv/bin/python -m pip install -q --upgrade pip 2>&1 | grep -v "is ignored" || true
 # The CPU wheel first: an unpinned torch would pull a multi-GB CUDA build.
 .venv/bin/python -m pip install -q torch==2.13.0 2>&1 | grep -v "is ignored" || true
-.venv/bin/python -m pip install -q -e '.[test,bench,minari,ray]' 2>&1 | grep -v "is ignored" || true
+.venv/bin/python -m pip install -q -e '.[test,bench,minari,ray,tensorboard]' 2>&1 | grep -v "is ignored" || true
 .venv/bin/python -c "import torch, mujoco, pear.envs; print('installed: torch', torch.__version__, '| mujoco', mujoco.__version__, '| envs', ', '.join(pear.envs.REGISTRY))"
 
 if [ "$demo" = 1 ]; then

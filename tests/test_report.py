@@ -4,15 +4,17 @@ subgoal pictures from a real (tiny) run."""
 import ctypes.util
 import json
 import os
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from pear.errors import UsageError
 from pear.learn.presets import resolve
-from pear.workflows.report import bootstrap_ci, find_runs, iqm, markdown_table, summary
+from pear.workflows.report import find_runs, iqm, iqm_ci, markdown_table, summary, task_aggregates
 from pear_cli.app import run
 
 
@@ -33,8 +35,8 @@ def make_run(root, env, algo, seed, finals):
 def test_iqm_and_bootstrap():
     assert iqm(np.array([0.0, 1.0, 2.0, 3.0])) == pytest.approx(1.5)
     assert iqm(np.array([0.0, 0.5, 0.5, 0.5, 100.0, 0.5, 0.5, 0.5])) == pytest.approx(0.5)
-    lo, hi = bootstrap_ci(np.array([0.2, 0.4, 0.6, 0.8]))
-    assert 0.2 <= lo <= hi <= 0.8
+    point, lo, hi = iqm_ci(np.array([0.2, 0.4, 0.6, 0.8]))
+    assert point == pytest.approx(0.5) and 0.2 <= lo <= point <= hi <= 0.8
 
 
 def test_summary_over_seeds_and_report_files(tmp_path, capsys):
@@ -144,11 +146,49 @@ def test_subgoal_picture_over_training_from_snapshots(tmp_path):
     import matplotlib.image
 
     img = matplotlib.image.imread(pic["picture"])
-    assert img.shape[:2] == (120 + 40, 3 * 160) and np.std(img[..., :3]) > 0.02
+    assert img.shape[:2] == (120 + 40 + 36, 3 * 160) and np.std(img[..., :3]) > 0.02  # title and legend rows
 
     for p in (run_dir / "snapshots").iterdir():  # an old run: only the checkpoint
         p.unlink()
     proc = subprocess.run(report, check=True, capture_output=True, text=True, env=env)
     (pic,) = json.loads(proc.stdout)["subgoal_pictures"]
     assert [(p["env_steps"], p["source"]) for p in pic["panels"]] == [(steps[-1], "checkpoint")]
-    assert matplotlib.image.imread(pic["picture"]).shape[:2] == (160, 160)
+    assert matplotlib.image.imread(pic["picture"]).shape[:2] == (160 + 36, 160)
+
+
+def test_report_page_aggregates_ablations_and_provenance(tmp_path, capsys):
+    """index.html carries the hand-computable numbers (mean, IQM), one ablation figure per changed field,
+    rliable's profiles over two envs, and each run's revision and command."""
+    for env in ("pick", "bin"):
+        for seed, final in enumerate([0.0, 0.2, 0.4, 0.6, 1.0]):
+            make_run(tmp_path / "runs", env, "pear-bc", seed, [0.1, final])
+    for seed, final in enumerate([0.3, 0.5]):  # an ablation: psi changed, two seeds
+        make_run(tmp_path / "runs", "pick", "pear-bc", 10 + seed, [0.1, final])
+        d = tmp_path / "runs" / f"pick-pear-bc-s{10 + seed}"
+        cfg = json.loads((d / "config.json").read_text())
+        cfg["imitation"]["psi"] = 0.5
+        (d / "config.json").write_text(json.dumps(cfg))
+    start = {"argv": ["/x/pear_cli/__main__.py", "train", "--algo", "pear-bc"], "cpu_seconds": 90.0,
+             "git": {"revision": "0123456789abcdef", "dirty": True},
+             "versions": {"torch": "2.13.0", "mujoco": "3.11.0", "gymnasium": "1.2.0", "pear-hrl": "0.1.0"},
+             "machine": {"cpu": "Test CPU", "cpus": 2, "torch_threads": 1, "device": "cpu"}}
+    (tmp_path / "runs" / "pick-pear-bc-s0" / "provenance.json").write_text(json.dumps({"starts": [start]}))
+    out = tmp_path / "report"
+    assert run(["report", str(tmp_path / "runs"), "--out", str(out), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    rows = {(r["env"], r["algo"]): r for r in result["summary"]}
+    pick = rows[("pick", "pear-bc")]
+    # hand-computed: mean of 0, .2, .4, .6, 1 is 0.44; the IQM drops one run at each end: mean(.2, .4, .6) = 0.4
+    assert pick["mean"] == pytest.approx(0.44) and pick["iqm"] == pytest.approx(0.4)
+    assert pick["iqm_ci95"][0] <= 0.4 <= pick["iqm_ci95"][1] and pick["paper"] == 0.16
+    assert rows[("pick", "pear-bc+psi=0.5")]["mean"] == pytest.approx(0.4)
+    # over both envs (seeds 0-4, which both have): ten scores, two cut at each end: mean(.2, .2, .4, .4, .6, .6)
+    (agg,) = result["aggregates"]
+    assert agg["envs"] == ["bin", "pick"] and agg["seeds"] == [0, 1, 2, 3, 4] and agg["iqm"] == pytest.approx(0.4)
+    names = {Path(f).name for f in result["figures"]}
+    assert {"test_success_pick.png", "performance_profiles.png", "ablation_pick_pear-bc_psi.png"} <= names
+    page = (out / "index.html").read_text()
+    assert "0.44 (0.00&ndash;1.00)" in page and "0.40 [" in page and "0123456789 (dirty)" in page
+    assert "pear train --algo pear-bc" in page and "Test CPU, 2 CPUs, 1 thread(s)" in page
+    for img in re.findall(r'src="([^"]+)"', page):
+        assert (out / img).exists()

@@ -469,3 +469,33 @@ def test_checkpoints_load_onto_the_requested_device(demos, tmp_path, monkeypatch
     load_snapshot(list_snapshots(tmp_path / "run")[-1][1])
     assert seen == [torch.device("cpu"), torch.device("cpu"), "cpu"]
     assert all(p.device.type == "cpu" for p in trainer.agent.low.sac.parameters())
+
+
+def test_tensorboard_gets_the_metrics_rows_scalars(demos, tmp_path):
+    """--tensorboard writes every number of every metrics row at its env steps, read back with
+    TensorBoard's own reader."""
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    run, board = tmp_path / "run", tmp_path / "tb"
+    assert cli(["train", "--algo", "pear-irl", "--env", ENV, "--demos", str(demos), "--out", str(run), "--json",
+                "--tensorboard", str(board), *_sets(SMALL)]) == 0
+    rows = [json.loads(line) for line in (run / METRICS).read_text().splitlines()]
+    acc = EventAccumulator(str(board))
+    acc.Reload()
+    for key in ("test_success", "train_success", "low/loss_q", "high/disc", "wall_time"):
+        events = acc.Scalars(key)
+        want = [(r["env_steps"], r[key]) for r in rows if isinstance(r.get(key), (int, float))]
+        assert [e.step for e in events] == [step for step, _ in want], key
+        assert [e.value for e in events] == pytest.approx([v for _, v in want], rel=1e-6), key
+
+
+def test_tensorboard_without_the_package_is_one_line(demos, tmp_path, monkeypatch, capsys):
+    import builtins
+
+    real = builtins.__import__
+    monkeypatch.setattr(builtins, "__import__", lambda name, *a, **kw: (_ for _ in ()).throw(ImportError(name))
+                        if name.startswith("torch.utils.tensorboard") else real(name, *a, **kw))
+    assert cli(["train", "--algo", "pear-bc", "--env", ENV, "--demos", str(demos), "--out", str(tmp_path / "r"),
+                "--tensorboard", str(tmp_path / "tb"), *_sets(SMALL)]) == 2
+    assert capsys.readouterr().err.strip() == "error: --tensorboard needs TensorBoard: pip install 'pear-hrl[tensorboard]'"

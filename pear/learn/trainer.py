@@ -74,10 +74,14 @@ class Trainer:
     """Owns the env, the agent and the run folder; :meth:`run` trains to ``cfg.steps``."""
 
     def __init__(self, cfg: TrainConfig, out: str | os.PathLike, *, demos: Sequence[DemoArrays] | None = None,
-                 env_factory: Callable[[], Any] | None = None, device: torch.device | str = "cpu") -> None:
+                 env_factory: Callable[[], Any] | None = None, device: torch.device | str = "cpu",
+                 tensorboard: str | os.PathLike | None = None) -> None:
         """``device``: where the networks, optimisers and batches live (the envs step on the CPU); not part
-        of the config: a run continues on another device with the same numbers up to rounding."""
+        of the config: a run continues on another device with the same numbers up to rounding.
+        ``tensorboard``: a folder for TensorBoard event files with every metrics row's numbers as scalars
+        at its env steps (needs the ``tensorboard`` package)."""
         self.cfg, self.out, self.device = cfg, Path(out), torch.device(device)
+        self._board = _board(tensorboard) if tensorboard is not None else None
         torch.set_num_threads(cfg.threads)
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
@@ -188,6 +192,16 @@ class Trainer:
     def _finish_eval(self, fields: dict[str, Any]) -> None:
         self.metrics[-1].update(_no_nan(fields))
         self.pending_eval, self._eval_job = False, None
+        self._publish(self.metrics[-1])
+
+    def _publish(self, row: dict[str, Any]) -> None:
+        """A completed metrics row's numbers to TensorBoard (when asked for), at the row's env steps."""
+        if self._board is None:
+            return
+        for key, value in row.items():
+            if isinstance(value, (int, float)) and not isinstance(value, bool) and key not in ("step", "env_steps"):
+                self._board.add_scalar(key, value, global_step=row["env_steps"])
+        self._board.flush()
 
     def _collect_eval(self, block: bool, progress: Callable[[int, dict | None], None] | None) -> None:
         """Fill the pending row from its child once it has finished (``block``: wait for it), and report it."""
@@ -218,6 +232,8 @@ class Trainer:
             if self._eval_job is not None:
                 self._eval_job.cancel()
                 self._eval_job = None
+            if self._board is not None:
+                self._board.close()
         return self.metrics
 
     def _loop(self, t0: float, progress: Callable[[int, dict | None], None] | None) -> None:
@@ -260,6 +276,7 @@ class Trainer:
             row.update(_no_nan(self._eval_fields(final=True)))
             row["final"] = True
             self.metrics.append(row)
+            self._publish(row)
             self.wall = time.perf_counter() - t0
             self.save()
             usage = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -268,6 +285,15 @@ class Trainer:
                            update=True)
             if progress:
                 progress(self.env_steps, row)
+
+
+def _board(folder: str | os.PathLike):
+    """A TensorBoard writer into ``folder``; a one-line usage error where TensorBoard is not installed."""
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        raise UsageError("--tensorboard needs TensorBoard: pip install 'pear-hrl[tensorboard]'") from None
+    return SummaryWriter(log_dir=str(folder))
 
 
 def load_run(run: str | os.PathLike, *, demos_path: str | None = None, device: torch.device | str = "cpu"):

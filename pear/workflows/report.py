@@ -1,22 +1,24 @@
-"""Plots and tables over run folders: success curves (mean and range over seeds), final-success tables
-with an IQM and its bootstrap confidence interval, non-stationarity curves, subgoal pictures.
+"""Plots, tables and a page over run folders: success curves (mean and range over seeds), final-success
+tables with rliable's IQM and stratified-bootstrap confidence intervals, performance profiles over tasks,
+non-stationarity curves, ablation figures, subgoal pictures, and ``index.html`` that shows them all.
 
 A run folder is what ``pear train`` writes: ``config.json`` (with ``algo``, ``env``, ``seed``),
-``metrics.jsonl`` (one row per point of the evaluation grid, ``env_steps`` and ``test_success`` at least)
-and ``env.json`` (the env options from the demo file; optional, older runs lack it).
+``metrics.jsonl`` (one row per point of the evaluation grid, ``env_steps`` and ``test_success`` at least),
+``env.json`` (the env options from the demo file) and ``provenance.json`` (revision, versions, machine);
+older runs lack the last two.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 import numpy as np
 
 from pear.errors import DataError, UsageError
-from pear.learn.run_folder import CONFIG, ENV_FILE, METRICS
+from pear.learn.run_folder import CONFIG, ENV_FILE, METRICS, PROVENANCE
 
 
 @dataclass
@@ -26,9 +28,12 @@ class Run:
     algo: str
     seed: int
     rows: list[dict[str, Any]]
+    #: the entries of provenance.json, one per start ([] for older runs)
+    provenance: list[dict[str, Any]] = field(default_factory=list)
 
     def series(self, key: str) -> tuple[np.ndarray, np.ndarray]:
-        rows = [r for r in self.rows if key in r and not r.get("final")]
+        """(env steps, values) over the grid and the final evaluation."""
+        rows = [r for r in self.rows if r.get(key) is not None]
         return (np.array([r["env_steps"] for r in rows], dtype=float),
                 np.array([r[key] for r in rows], dtype=float))
 
@@ -53,7 +58,13 @@ def load_run(path: str | Path) -> Run:
         raise DataError(f"{path}: unreadable JSON ({exc})") from None
     if not rows:
         raise DataError(f"{met_file} holds no evaluation rows")
-    return Run(path, env_label(path, str(cfg.get("env"))), algo_label(cfg), int(cfg.get("seed", 0)), rows)
+    prov: list[dict[str, Any]] = []
+    if (path / PROVENANCE).exists():
+        try:
+            prov = list(json.loads((path / PROVENANCE).read_text())["starts"])
+        except (json.JSONDecodeError, KeyError, TypeError) as exc:
+            raise DataError(f"{path / PROVENANCE}: unreadable ({exc})") from None
+    return Run(path, env_label(path, str(cfg.get("env"))), algo_label(cfg), int(cfg.get("seed", 0)), rows, prov)
 
 
 def env_label(path: Path, env: str) -> str:
@@ -135,21 +146,23 @@ def paper_success(env: str, algo: str) -> float | None:
 
 
 def iqm(values: np.ndarray) -> float:
-    """Interquartile mean: the mean of the middle 50% (rliable's robust aggregate)."""
-    v = np.sort(np.asarray(values, dtype=float))
-    n = len(v)
-    lo, hi = int(np.floor(0.25 * n)), int(np.ceil(0.75 * n))
-    return float(v[lo:hi].mean()) if hi > lo else float(v.mean())
+    """Interquartile mean of runs' scores: the mean of the middle 50% (rliable's aggregate)."""
+    from rliable import metrics
+
+    return float(metrics.aggregate_iqm(np.asarray(values, dtype=float).reshape(-1, 1)))
 
 
-def bootstrap_ci(values: np.ndarray, stat=iqm, n_boot: int = 2000, level: float = 0.95,
-                 seed: int = 0) -> tuple[float, float]:
-    """Percentile bootstrap confidence interval of ``stat`` over runs (resampling seeds)."""
-    v = np.asarray(values, dtype=float)
-    rng = np.random.default_rng(seed)
-    stats = np.array([stat(v[rng.integers(len(v), size=len(v))]) for _ in range(n_boot)])
-    a = (1 - level) / 2
-    return float(np.quantile(stats, a)), float(np.quantile(stats, 1 - a))
+def iqm_ci(scores: np.ndarray, reps: int = 2000, seed: int = 0) -> tuple[float, float, float]:
+    """(IQM, 95% CI low, high) of a (runs, tasks) score matrix, by rliable's stratified bootstrap (runs
+    resampled within each task)."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    scores = np.asarray(scores, dtype=float)
+    scores = scores.reshape(-1, 1) if scores.ndim == 1 else scores
+    np.random.seed(seed)  # rliable draws from numpy's global generator: the same CI on every report
+    point, ci = rly.get_interval_estimates({"x": scores}, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=reps)
+    return float(point["x"][0]), float(ci["x"][0, 0]), float(ci["x"][1, 0])
 
 
 def group(runs: list[Run]) -> dict[tuple[str, str], list[Run]]:
@@ -165,20 +178,51 @@ def summary(runs: list[Run], key: str = "test_success") -> list[dict[str, Any]]:
     rows = []
     for (env, algo), members in group(runs).items():
         finals = np.array([r.final(key) for r in members])
-        lo, hi = bootstrap_ci(finals)
+        point, lo, hi = iqm_ci(finals)
         train = [r.final("train_success") for r in members if any("train_success" in row for row in r.rows)]
         walls = np.array([r.rows[-1].get("wall_time", np.nan) for r in members], dtype=float)
         rows.append({
             "env": env, "algo": algo, "seeds": [r.seed for r in members], "n": len(members), "metric": key,
             "mean": float(finals.mean()), "min": float(finals.min()), "max": float(finals.max()),
-            "iqm": iqm(finals), "iqm_ci95": [lo, hi],
+            "iqm": point, "iqm_ci95": [lo, hi],
             "train_mean": float(np.mean(train)) if train else None,
             "train_min": float(np.min(train)) if train else None, "train_max": float(np.max(train)) if train else None,
             "paper": paper_success(env, algo), "paper_protocol": "train" if env in PAPER_TRAIN_PROTOCOL else "test",
             "env_steps": int(max(r.rows[-1].get("env_steps", 0) for r in members)),
             "wall_time_s": float(np.mean(walls)), "wall_time_max_s": float(np.max(walls)),
+            "cpu_time_s": _mean_or_none([cpu_seconds(r) for r in members]),
         })
     return rows
+
+
+def cpu_seconds(run: Run) -> float | None:
+    """CPU seconds of a run over all its starts (trainer and evaluation children), from provenance.json;
+    None where a start did not record them."""
+    values = [s.get("cpu_seconds") for s in run.provenance]
+    return float(sum(values)) if values and all(v is not None for v in values) else None
+
+
+def _mean_or_none(values: list[float | None]) -> float | None:
+    return float(np.mean(values)) if values and all(v is not None for v in values) else None
+
+
+def task_aggregates(runs: list[Run], key: str = "test_success") -> list[dict[str, Any]]:
+    """Per algorithm with runs on two or more envs: IQM over all (seed, env) final scores with its
+    stratified-bootstrap 95% CI (rliable), on the seeds every one of those envs has."""
+    by_algo: dict[str, dict[str, dict[int, float]]] = {}
+    for (env, algo), members in group(runs).items():
+        by_algo.setdefault(algo, {})[env] = {r.seed: r.final(key) for r in members}
+    out = []
+    for algo, envs in sorted(by_algo.items()):
+        seeds = sorted(set.intersection(*(set(v) for v in envs.values())))
+        if len(envs) < 2 or not seeds:
+            continue
+        names = sorted(envs)
+        scores = np.array([[envs[e][s] for e in names] for s in seeds])
+        point, lo, hi = iqm_ci(scores)
+        out.append({"algo": algo, "envs": names, "seeds": seeds, "metric": key, "iqm": point, "iqm_ci95": [lo, hi],
+                    "mean": float(scores.mean())})
+    return out
 
 
 def aligned(members: list[Run], key: str) -> tuple[np.ndarray, np.ndarray]:
@@ -192,39 +236,124 @@ def aligned(members: list[Run], key: str) -> tuple[np.ndarray, np.ndarray]:
     return steps, vals
 
 
-def plot_curves(runs: list[Run], out_dir: Path, key: str = "test_success", ylabel: str = "test success rate") -> list[Path]:
-    """One figure per env: mean line and min-max band over seeds, one colour and line style per algorithm."""
+def _pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def _thousands():
+    """Axis labels in thousands (50k, 150k): full step counts overlap on a narrow axis."""
+    from matplotlib.ticker import FuncFormatter
+
+    return FuncFormatter(lambda x, _: f"{x / 1000:g}k" if x else "0")
+
+
+#: the y axis of each curve's metric
+YLABELS = {"test_success": "test success rate (held-out configurations)",
+           "train_success": "train success rate (training configurations)",
+           "nonstationarity": "subgoal distance after c steps (m)"}
+
+
+def _plot_groups(groups: list[tuple[str, list[Run]]], key: str, title: str, path: Path) -> Path | None:
+    """One figure: for each (label, runs) the mean curve over seeds and its min-max band."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    drawn = 0
+    for i, (label, members) in enumerate(groups):
+        steps, vals = aligned(members, key)
+        if not len(steps):
+            continue
+        # ten colours, then the next line style: ablation figures can hold many variants
+        style = ("-", "--", ":", "-.")[(i // 10) % 4]
+        line, = ax.plot(steps, vals.mean(0), color=f"C{i % 10}", linestyle=style, label=f"{label} (n={len(members)})")
+        ax.fill_between(steps, vals.min(0), vals.max(0), color=line.get_color(), alpha=0.2)
+        drawn += 1
+    if not drawn:
+        plt.close(fig)
+        return None
+    ax.set_xlabel("environment steps")
+    ax.xaxis.set_major_formatter(_thousands())
+    ax.set_ylabel(YLABELS.get(key, key))
+    ax.set_title(title)
+    if key.endswith("success"):
+        ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    # below the axes: with many variants a legend inside would cover the curves
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.18), frameon=False, ncol=2)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def plot_curves(runs: list[Run], out_dir: Path, key: str = "test_success") -> list[Path]:
+    """One figure per env: mean line and min-max band over seeds, one colour and line style per algorithm."""
     out_dir.mkdir(parents=True, exist_ok=True)
     by_env: dict[str, list[tuple[str, list[Run]]]] = {}
     for (env, algo), members in group(runs).items():
         by_env.setdefault(env, []).append((algo, members))
-    written = []
-    for env, algos in by_env.items():
-        fig, ax = plt.subplots(figsize=(5, 3.4))
-        for i, (algo, members) in enumerate(algos):
-            steps, vals = aligned(members, key)
-            if not len(steps):
-                continue
-            # ten colours, then the next line style: ablation figures hold 25+ variants
-            style = ("-", "--", ":", "-.")[(i // 10) % 4]
-            line, = ax.plot(steps, vals.mean(0), color=f"C{i % 10}", linestyle=style, label=f"{algo} (n={len(members)})")
-            ax.fill_between(steps, vals.min(0), vals.max(0), color=line.get_color(), alpha=0.2)
-        ax.set_xlabel("env steps")
-        ax.set_ylabel(ylabel)
-        ax.set_title(env)
-        ax.grid(alpha=0.3)
-        # below the axes: with many variants (ablations) a legend inside would cover the curves
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.2), frameon=False)
-        path = out_dir / f"{key}_{env}.png"
-        fig.savefig(path, dpi=120, bbox_inches="tight")
-        plt.close(fig)
-        written.append(path)
-    return written
+    written = [_plot_groups(algos, key, env, out_dir / f"{key}_{env}.png") for env, algos in by_env.items()]
+    return [w for w in written if w is not None]
+
+
+def ablation_axes(runs: list[Run]) -> dict[tuple[str, str, str], list[tuple[str, list[Run]]]]:
+    """(env, algo, field) -> the preset's runs and the runs that change only that field, by value: one
+    ablation figure each (a run that changes two fields belongs to no axis)."""
+    axes: dict[tuple[str, str, str], list[tuple[str, list[Run]]]] = {}
+    groups = group(runs)
+    for (env, label), members in groups.items():
+        base, *diffs = label.split("+")
+        if len(diffs) != 1:
+            continue
+        name = diffs[0].split("=", 1)[0]
+        axes.setdefault((env, base, name), []).append((label, members))
+    for (env, base, _), entries in axes.items():
+        if (env, base) in groups:
+            entries.insert(0, (base, groups[(env, base)]))
+    return axes
+
+
+def plot_ablations(runs: list[Run], out_dir: Path) -> list[tuple[Path, str]]:
+    """One figure per ablation axis (:func:`ablation_axes`), with its caption."""
+    out = []
+    for (env, base, name), entries in sorted(ablation_axes(runs).items()):
+        path = _plot_groups(entries, "test_success", f"{env}: {base}, {name}", out_dir / f"ablation_{env}_{base}_{name}.png")
+        if path is not None:
+            out.append((path, f"{base} on {env} with {name} changed, test success over training (mean line, min-max "
+                              f"band over seeds); the first curve is the preset where its runs are included."))
+    return out
+
+
+def plot_profiles(runs: list[Run], out_dir: Path, key: str = "test_success") -> Path | None:
+    """rliable's performance profiles: for each algorithm with runs on two or more envs, the fraction of
+    (seed, env) runs whose final score exceeds tau, with stratified-bootstrap 95% bands."""
+    from rliable import library as rly
+    from rliable import plot_utils
+
+    scores = {a["algo"]: np.array([[{r.seed: r.final(key) for r in group(runs)[(e, a["algo"])]}[s] for e in a["envs"]]
+                                   for s in a["seeds"]]) for a in task_aggregates(runs, key)}
+    if not scores:
+        return None
+    plt = _pyplot()
+    taus = np.linspace(0.0, 1.0, 41)
+    np.random.seed(0)
+    profiles, cis = rly.create_performance_profile(scores, taus, reps=2000)
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis, ax=ax,
+                                         colors={a: f"C{i % 10}" for i, a in enumerate(scores)},
+                                         xlabel=r"final test success rate $\tau$",
+                                         ylabel=r"fraction of runs with score $> \tau$")
+    from matplotlib.lines import Line2D
+    ax.legend(handles=[Line2D([], [], color=f"C{i % 10}", label=f"{a} ({len(v)} seeds x {v.shape[1]} envs)")
+                       for i, (a, v) in enumerate(scores.items())], fontsize=8, loc="upper right")
+    ax.set_title("performance profiles over all envs")
+    path = out_dir / "performance_profiles.png"
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
 
 
 def _num(v: float | None, fmt: str = ".2f") -> str:
@@ -245,18 +374,47 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def build_report(roots: Iterable[str | Path], out_dir: str | Path) -> dict[str, Any]:
-    """Everything `pear report` writes: curves, non-stationarity curves, summary.json and summary.md."""
+#: what each figure of the report shows, and which of the paper's figures it corresponds to
+CAPTIONS = {
+    "test_success": "Success rate on held-out test configurations over training: mean line and min-max band "
+                    "over seeds, the last point the final evaluation (the paper's \"Success rate comparison\" "
+                    "figure, which also shows mean and range over seeds).",
+    "nonstationarity": "Mean distance between each subgoal the high level proposed and the achieved goal c steps "
+                       "later, on the test configurations, over training (the paper's \"Non-stationarity metric "
+                       "comparison\" figure).",
+    "profiles": "Performance profiles (rliable): the fraction of runs, over every seed and env, whose final test "
+                "success exceeds tau, with stratified-bootstrap 95% bands; a curve above another is better "
+                "on more tasks.",
+    "subgoals": "Subgoals the high level proposes on one test configuration at the start, middle and end of "
+                "training (the paper's \"Subgoal evolution\" figure): goal red, start yellow, subgoals in the "
+                "order proposed (light to dark blue), where the low level got after c steps green; the arm is "
+                "hidden.",
+}
+
+
+def build_report(roots: Iterable[str | Path], out_dir: str | Path,
+                 pictures: Sequence[dict[str, Any]] = ()) -> dict[str, Any]:
+    """Everything `pear report` writes: curves, ablation figures, performance profiles, summary.json,
+    summary.md and index.html (with ``pictures``, the subgoal pictures already drawn into ``out_dir``)."""
+    from pear.workflows.report_page import write_page
+
     runs = find_runs(roots)
     out_dir = Path(out_dir)
-    figures = plot_curves(runs, out_dir)
-    if any("nonstationarity" in r for run in runs for r in run.rows):
-        figures += plot_curves(runs, out_dir, "nonstationarity", "subgoal distance after c steps")
-    rows = summary(runs)
-    (out_dir / "summary.json").write_text(json.dumps(rows, indent=2))
+    figures: list[tuple[Path, str]] = [(f, CAPTIONS["test_success"]) for f in plot_curves(runs, out_dir)]
+    if any(r.get("nonstationarity") is not None for run in runs for r in run.rows):
+        figures += [(f, CAPTIONS["nonstationarity"]) for f in plot_curves(runs, out_dir, "nonstationarity")]
+    profile = plot_profiles(runs, out_dir)
+    if profile is not None:
+        figures.append((profile, CAPTIONS["profiles"]))
+    ablations = plot_ablations(runs, out_dir)
+    rows, aggregates = summary(runs), task_aggregates(runs)
+    (out_dir / "summary.json").write_text(json.dumps({"rows": rows, "aggregates": aggregates}, indent=2))
     (out_dir / "summary.md").write_text(markdown_table(rows))
-    return {"runs": len(runs), "summary": rows, "figures": [str(f) for f in figures],
-            "tables": [str(out_dir / "summary.json"), str(out_dir / "summary.md")]}
+    page = write_page(out_dir / "index.html", runs, rows, aggregates, figures, ablations,
+                      [(Path(p["picture"]), CAPTIONS["subgoals"], p) for p in pictures])
+    return {"runs": len(runs), "summary": rows, "aggregates": aggregates,
+            "figures": [str(f) for f, _ in figures + ablations] + [p["picture"] for p in pictures],
+            "tables": [str(out_dir / "summary.json"), str(out_dir / "summary.md")], "page": str(page)}
 
 
 def choose_snapshots(available: Sequence[int], requested: Sequence[int] | None = None) -> list[int]:
@@ -281,13 +439,27 @@ def choose_snapshots(available: Sequence[int], requested: Sequence[int] | None =
     return list(dict.fromkeys(picks))
 
 
+#: marker colours of the subgoal pictures (the env draws the goal in red itself)
+GOAL_RGBA = (1.0, 0.1, 0.1, 0.8)
+START_RGBA = (1.0, 0.85, 0.1, 0.45)
+REACHED_RGBA = (0.1, 0.8, 0.2, 0.9)
+
+
+def subgoal_colours(n: int) -> list[tuple[float, float, float, float]]:
+    """n blues from light (the first subgoal of the episode) to dark (the last)."""
+    from matplotlib import colormaps
+
+    return [tuple(colormaps["Blues"](float(t))) for t in np.linspace(0.35, 1.0, max(n, 1))][:n]
+
+
 def subgoal_picture(run_dir: str | Path, out: str | Path, *, split: str = "test", index: int = 0,
                     width: int = 640, height: int = 480, steps: Sequence[int] | None = None) -> dict[str, Any]:
-    """The paper's Fig. 2: a row of panels, one per chosen policy snapshot (:func:`choose_snapshots`; a run
+    """The paper's subgoal-evolution figure: a row of panels, one per chosen policy snapshot (:func:`choose_snapshots`; a run
     without snapshots, from before they existed or with ``snapshots=false``, draws its checkpoint), each
-    the scene of configuration (split, index) at its start with the goal (red), every subgoal the high level
-    proposed in that snapshot's deterministic episode (blue) and the point the low level reached c steps
-    later (green), titled with the env steps and the episode's outcome. Needs a hierarchical run with 3-d
+    the scene of configuration (split, index) at its start, without the arm, with the goal (red), the start
+    (yellow), every subgoal the high level proposed in that snapshot's deterministic episode (blues, light
+    to dark in the order proposed) and the point the low level reached c steps later (green), titled with
+    the env steps and the episode's outcome, with a legend. Needs a hierarchical run with 3-d
     goals (maze, pick, bin, hollow) and an OpenGL backend (MUJOCO_GL=osmesa on a CPU machine)."""
     import matplotlib
 
@@ -318,23 +490,35 @@ def subgoal_picture(run_dir: str | Path, out: str | Path, *, split: str = "test"
                        "success": success, "nonstationarity": nonstationarity,
                        "subgoals": [sg.tolist() for sg, _ in pairs], "reached": [r.tolist() for _, r in pairs]})
     env = pear.envs.make(cfg.env, **{**trainer.env_kwargs, "render_mode": "rgb_array", "width": width, "height": height})
+    env.render_hide_arm = True
     images = []
     try:
         for p in panels:
-            env.reset(options={"split": split, "index": index})
-            env.render_markers = ([(sg, (0.1, 0.3, 1.0, 0.9)) for sg in p["subgoals"]]
-                                  + [(reached, (0.1, 0.8, 0.2, 0.9)) for reached in p["reached"]])
+            obs, _ = env.reset(options={"split": split, "index": index})
+            order = subgoal_colours(len(p["subgoals"]))
+            # the start is where the achieved goal is (the gripper, the block): a larger, translucent sphere around it
+            env.render_markers = ([(obs["achieved_goal"], START_RGBA, 0.035)]
+                                  + [(sg, rgba) for sg, rgba in zip(p["subgoals"], order)]
+                                  + [(reached, REACHED_RGBA) for reached in p["reached"]])
             images.append(env.render())
     finally:
         env.close()
-    title_px = 40
-    fig, axes = plt.subplots(1, len(images), figsize=(len(images) * width / 100, (height + title_px) / 100),
-                             dpi=100, squeeze=False)
+    title_px, legend_px = 40, 36
+    fig, axes = plt.subplots(1, len(images), dpi=100, squeeze=False,
+                             figsize=(len(images) * width / 100, (height + title_px + legend_px) / 100))
     for ax, image, p in zip(axes[0], images, panels):
         ax.imshow(image)
         ax.set_axis_off()
-        ax.set_title(f"{p['env_steps']:,} env steps: {'success' if p['success'] else 'failure'}", fontsize=11)
-    fig.subplots_adjust(left=0, right=1, bottom=0, top=height / (height + title_px), wspace=0.02)
+        ax.set_title(f"{p['env_steps']:,} env steps: {'success' if p['success'] else 'failure'} "
+                     f"({len(p['subgoals'])} subgoals)", fontsize=11)
+    from matplotlib.patches import Patch
+    first, last = subgoal_colours(2)
+    legend = [(GOAL_RGBA, "goal"), (START_RGBA, "start"), (first, "first subgoal"), (last, "last subgoal"),
+              (REACHED_RGBA, "reached after c steps")]
+    fig.legend(handles=[Patch(color=c[:3], label=t) for c, t in legend], loc="lower center", ncol=len(legend),
+               frameon=False, fontsize=10)
+    total = height + title_px + legend_px
+    fig.subplots_adjust(left=0, right=1, bottom=legend_px / total, top=(height + legend_px) / total, wspace=0.02)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out)
