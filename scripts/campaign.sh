@@ -3,14 +3,15 @@
 #
 #   bash scripts/campaign.sh SUITE [REV]     e.g.  bash scripts/campaign.sh paper-table
 #
-# SUITE is one of the job lists below; REV a commit (default HEAD). The commit is checked out in its own
-# git worktree with its own .venv (edits in progress here cannot reach a running job), demos are collected
-# there with `pear collect` (100 train-split demos per env, seed 0), and the jobs run through `pear sweep`
-# (a finished job is skipped, a killed one resumed), JOBS at a time (default 2, one torch thread each; JOBS=1
-# gives the one job both threads). As soon as a job finishes, its config.json, env.json, metrics.jsonl and
-# provenance.json are copied to results/SUITE/<algo>-<env>-s<seed>/ of this checkout and committed (that
-# path only). Rerun the same command to continue after a kill or on a fresh machine: harvested runs are
-# skipped.
+# SUITE is one of the job lists below (paper-table, baselines, ablations); REV a commit (default HEAD). The
+# commit is checked out in its own git worktree with its own .venv (edits in progress here cannot reach a
+# running job), demos are collected there with `pear collect` (100 train-split demos per env, seed 0, and
+# the sub-optimal files the ablations name), and the jobs run JOBS at a time (default 2, one torch thread
+# each; JOBS=1 gives the one job both threads). A job whose run folder holds a finished run is skipped, a
+# killed one is continued with --resume. As soon as a job finishes, its config.json, env.json,
+# metrics.jsonl and provenance.json are copied to results/SUITE/<algo>-<env>[-<variant>]-s<seed>/ of this
+# checkout and committed (that path only). Rerun the same command to continue after a kill or on a fresh
+# machine: harvested runs are skipped.
 set -euo pipefail
 MAIN=$(cd "$(dirname "$0")/.." && pwd)
 SUITE=${1:?usage: campaign.sh SUITE [REV]}
@@ -20,16 +21,41 @@ JOBS=${JOBS:-2}
 THREADS=$(( JOBS >= 2 ? 1 : 2 ))
 ENVS="pick maze bin hollow rope kitchen"
 
-# --- the suites: one line per job, "env algo seed"; seed-major, so every cell gets a first seed early
-suite_paper_table() {
+# --- the suites: one job per line, "env algo seed variant demos [pear-train arguments]"; variant "-" for
+# the preset itself, demos "-" for data/<env>_demos.h5 (else data/<demos>_demos.h5)
+suite_paper_table() {  # seed-major, so every cell gets a first seed early
   for seed in 0 1 2; do for env in $ENVS; do for algo in pear-irl pear-bc; do
-    echo "$env $algo $seed"
+    echo "$env $algo $seed - -"
   done; done; done
+}
+
+BASELINES="rpl hac raps hier-neg hier dac flat bc"
+suite_baselines() {  # the paper's comparison: 3 seeds on pick and maze, 1 on the others
+  for seed in 0 1 2; do for env in maze pick; do for algo in $BASELINES; do
+    echo "$env $algo $seed - -"
+  done; done; done
+  for env in bin hollow rope kitchen; do for algo in $BASELINES; do
+    [ "$algo/$env" = raps/rope ] || echo "$env $algo 0 - -"  # the rope has no primitives
+  done; done
+}
+
+suite_ablations() {  # the paper's appendix ablations, maze first, one seed each
+  for env in maze pick; do
+    for algo in pear-irl-no-margin pear-bc-no-margin pear-rpl hac-demos hbc her-bc; do echo "$env $algo 0 - -"; done
+    for q in -5 -10 -13 -14; do echo "$env pear-irl 0 qthresh$q - --set q_thresh=$q --set relabel_normalize=false"; done
+    for p in 1000 5000 20000; do echo "$env pear-irl 0 p$p - --set repopulate_every=$p"; done
+    for k in 3 5 10; do echo "$env pear-rpl 0 window$k - --set window=$k"; done
+    for psi in 0.005 0.02 0.1; do echo "$env pear-irl 0 psi$psi - --set psi=$psi"; done
+    for n in 10 30; do echo "$env pear-irl 0 demos$n - --set n_demos=$n"; done
+    for f in 25 50; do echo "$env pear-irl 0 noisy$f ${env}_noisy$f"; done
+  done
 }
 
 case "$SUITE" in
   paper-table) list=suite_paper_table ;;
-  *) echo "error: unknown suite $SUITE (choose: paper-table)" >&2; exit 2 ;;
+  baselines) list=suite_baselines ;;
+  ablations) list=suite_ablations ;;
+  *) echo "error: unknown suite $SUITE (choose: paper-table, baselines, ablations)" >&2; exit 2 ;;
 esac
 
 if [ ! -d "$WT" ]; then
@@ -41,18 +67,31 @@ cd "$WT"
 for env in $ENVS; do
   [ -f "data/${env}_demos.h5" ] || .venv/bin/pear collect --env "$env" --episodes 100 --seed 0 --out "data/${env}_demos.h5"
 done
+if [ "$SUITE" = ablations ]; then  # sub-optimal demos: a share of the episodes with noisy expert actions
+  for env in maze pick; do for f in 25 50; do
+    [ -f "data/${env}_noisy${f}_demos.h5" ] || .venv/bin/pear collect --env "$env" --episodes 100 --seed 0 \
+      --noisy-share "0.$f" --noise-std 0.3 --out "data/${env}_noisy${f}_demos.h5"
+  done; done
+fi
 
-harvested() {  # run folder in results/ with its final row
+finished() {  # a run folder whose metrics end with the final evaluation
   [ -f "$1/metrics.jsonl" ] && grep -q '"final": true' "$1/metrics.jsonl"
 }
 
-run_job() {  # env algo seed
-  local env=$1 algo=$2 seed=$3 name="$2-$1-s$3"
+run_job() {  # env algo seed variant demos [pear-train arguments]
+  local env=$1 algo=$2 seed=$3 variant=$4 demos=$5; shift 5
+  local name="$algo-$env"
+  [ "$variant" = - ] || name="$name-$variant"
+  name="$name-s$seed"
   local dest="$MAIN/results/$SUITE/$name" src="$WT/runs/$SUITE/$name"
-  harvested "$dest" && return 0
-  .venv/bin/pear sweep --envs "$env" --algos "$algo" --seeds "$seed" --demos "data/{env}_demos.h5" \
-    --set "threads=$THREADS" --out "runs/$SUITE" --workers 1 --json > "runs/$SUITE.$name.json" 2>&1 || {
-      echo "$name: failed (see $src/sweep.log)" >&2; return 1; }
+  [ "$demos" = - ] && demos=$env
+  finished "$dest" && return 0
+  if ! finished "$src"; then
+    local resume=(); [ -f "$src/checkpoint.pt" ] && resume=(--resume)
+    .venv/bin/pear train --algo "$algo" --env "$env" --seed "$seed" --preset cpu --demos "data/${demos}_demos.h5" \
+      --set "threads=$THREADS" --out "$src" "${resume[@]}" "$@" < /dev/null > "runs/$SUITE/$name.log" 2>&1 || {
+        echo "$name: failed (see $WT/runs/$SUITE/$name.log)" >&2; return 1; }
+  fi
   mkdir -p "$dest"
   cp "$src"/{config.json,env.json,metrics.jsonl,provenance.json} "$dest/"
   # serialised among the jobs; retried while another git command (an editor's commit) holds the index
@@ -66,7 +105,7 @@ run_job() {  # env algo seed
   echo "$name: finished but not committed" >&2; return 1
 }
 
-export -f run_job harvested
+export -f run_job finished
 export MAIN SUITE REV WT THREADS
 mkdir -p "runs/$SUITE"
 $list | xargs -P "$JOBS" -L 1 bash -c 'run_job "$@"' _
