@@ -6,11 +6,16 @@ imports ``mujoco``. Use :func:`make` with a short name or a full id.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.util
+import inspect
+import json
 from dataclasses import dataclass
+from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 from pear.errors import UsageError
 
@@ -52,16 +57,71 @@ def resolve(name: str) -> EnvEntry:
     raise UsageError(f"unknown env {name!r}; choose one of: {', '.join(REGISTRY)}")
 
 
+#: constructor options about rendering, not about the task (not part of an env's options)
+RENDER_OPTIONS = ("render_mode", "width", "height")
+
+
+def env_class(name: str) -> type:
+    """The class of an environment (short name, id, or ``package.module:Class``)."""
+    target = name if ":" in name else resolve(name).entry_point
+    module, _, cls = target.partition(":")
+    try:
+        return getattr(importlib.import_module(module), cls)
+    except (ImportError, AttributeError) as exc:
+        raise UsageError(f"cannot load env {name!r}: {exc}") from None
+
+
+def options(name: str) -> dict[str, Any]:
+    """The task options an environment's constructor takes, with their defaults (rendering options aside)."""
+    params = inspect.signature(env_class(name).__init__).parameters
+    return {k: p.default for k, p in params.items()
+            if k != "self" and k not in RENDER_OPTIONS and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+
+
+def check_options(name: str, kwargs: dict[str, Any], *, render: bool = True) -> None:
+    """UsageError for an option the env's constructor does not take (``render``: rendering options allowed)."""
+    params = inspect.signature(env_class(name).__init__).parameters
+    if any(p.kind == p.VAR_KEYWORD for p in params.values()):
+        return
+    allowed = set(options(name)) | (set(RENDER_OPTIONS) & set(params) if render else set())
+    unknown = sorted(set(kwargs) - allowed)
+    if unknown:
+        takes = ", ".join(sorted(set(options(name)))) or "none"
+        raise UsageError(f"env {name} has no option {unknown[0]!r}; its options: {takes}")
+
+
 def make(name: str, **kwargs) -> gym.Env:
     """Create an environment by short name or id (unwrapped: the contract's own step/reset, no TimeLimit
-    wrapper needed), or ``package.module:Class`` for a custom env with the same contract."""
-    if ":" in name:
-        module, _, cls = name.partition(":")
-        try:
-            return getattr(importlib.import_module(module), cls)(**kwargs)
-        except (ImportError, AttributeError) as exc:
-            raise UsageError(f"cannot load env {name!r}: {exc}") from exc
-    return gym.make(resolve(name).env_id, disable_env_checker=True, **kwargs).unwrapped
+    wrapper needed), or ``package.module:Class`` for a custom env with the same contract. An option the
+    env does not take, or a value its constructor rejects, is a UsageError."""
+    check_options(name, kwargs)
+    try:
+        if ":" in name:
+            return env_class(name)(**kwargs)
+        return gym.make(resolve(name).env_id, disable_env_checker=True, **kwargs).unwrapped
+    except (TypeError, ValueError) as exc:  # a constructor's own check of an option's value
+        raise UsageError(f"bad option for env {name}: {' '.join(str(exc).split())}") from None
+
+
+@functools.lru_cache(maxsize=32)
+def _facts(name: str, kwargs_json: str) -> dict[str, Any]:
+    env = make(name, **json.loads(kwargs_json))
+    try:
+        spaces = env.observation_space
+        out = {key: tuple(spaces[key].shape) for key in ("observation", "achieved_goal", "desired_goal")}
+        out["action"] = tuple(env.action_space.shape)
+        if hasattr(env, "get_state"):
+            out["state"] = tuple(np.shape(env.get_state()))
+        return out
+    finally:
+        env.close()
+
+
+def facts(name: str, env_kwargs: dict[str, Any] | None = None) -> dict[str, tuple[int, ...]]:
+    """The shapes of one step of an environment with options: ``observation``, ``achieved_goal``,
+    ``desired_goal``, ``action`` and (MuJoCo envs) ``state``; cached per process. For the dataset formats,
+    which check a file against the env it names."""
+    return dict(_facts(name, json.dumps(env_kwargs or {}, sort_keys=True)))
 
 
 def describe(name: str) -> dict:

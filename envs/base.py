@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from pear.errors import UsageError
 from pear.splits import POOL_SIZE, SPLIT_SIZE, SPLITS
 # mj_getState spec stored as the "states" of a demo: everything needed to continue bit-exactly.
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -62,6 +63,12 @@ class PearGoalEnv(gym.Env):
         self.render_mode = render_mode
         self.width, self.height = width, height
         self.model, self.data = self._build_model()
+        if render_mode is not None:
+            limit = (int(self.model.vis.global_.offwidth), int(self.model.vis.global_.offheight))
+            for what, value, most in (("width", width, limit[0]), ("height", height, limit[1])):
+                if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= most:
+                    raise UsageError(f"image {what} must be an integer in [1, {most}] for {type(self).__name__} "
+                                     f"(its offscreen framebuffer), got {value!r}")
         self._renderer: mujoco.Renderer | None = None
         self._warn_data: mujoco.MjData | None = None
         self._warn_stats: list = []

@@ -11,13 +11,14 @@ import typer
 from typer.exceptions import Abort, Exit, TyperException
 
 import pear
-from pear.errors import Interrupted, PearError
+from pear.errors import Interrupted, PearError, one_line, os_error
 
 app = typer.Typer(
     name="pear",
     help="PEAR tool suite: environments, scripted experts, demo datasets, hierarchical RL training and evaluation.\n\n"
     "Exit codes: 0 ok, 1 failed result, 2 usage error (unknown env/algo, bad option, missing file), "
-    "3 bad data (corrupt/inconsistent file, NaN), 130 interrupted.",
+    "3 bad data (corrupt/inconsistent file, NaN), 4 the system refused (permission, read-only or full disk, a "
+    "folder where a file is meant, another pear process writing that output), 130 interrupted.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
@@ -68,7 +69,7 @@ def _sigterm(signum: int, frame: object) -> None:
 
 
 def _fail(message: str, code: int) -> int:
-    sys.stderr.write(f"error: {message}\n")
+    sys.stderr.write(f"error: {one_line(message)}\n")
     return code
 
 
@@ -85,6 +86,9 @@ def run(argv: list[str]) -> int:
         return _fail("interrupted", Interrupted.exit_code)
     except PearError as exc:
         return _fail(str(exc), exc.exit_code)
+    except OSError as exc:  # the file system refused (h5py, PIL and matplotlib raise OSError subclasses too)
+        err = os_error(exc)
+        return _fail(str(err), err.exit_code)
     except Exception:
         if not _terminated:
             raise

@@ -21,8 +21,8 @@ def register(app: typer.Typer) -> None:
 @bench_app.command("env")
 def bench_env(
     env: str = typer.Option(..., "--env", help="Environment short name or id."),
-    steps: int = typer.Option(2000, "--steps", help="Env steps per repeat."),
-    repeats: int = typer.Option(5, "--repeats", help="Interleaved repeats; medians are reported."),
+    steps: int = typer.Option(2000, "--steps", min=1, help="Env steps per repeat."),
+    repeats: int = typer.Option(5, "--repeats", min=1, help="Interleaved repeats; medians are reported."),
     reference: Optional[bool] = typer.Option(None, "--reference/--no-reference",
                                              help="Also step the env's Gymnasium-Robotics reference (default: when it has one)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),

@@ -35,13 +35,13 @@ def _show(title: str, result: dict, as_json: bool) -> None:
 
 
 def bench_update(
-    obs_dim: int = typer.Option(40, "--obs-dim", help="Actor/critic input size (observation + goal)."),
-    act_dim: int = typer.Option(4, "--act-dim", help="Action size."),
+    obs_dim: int = typer.Option(40, "--obs-dim", min=1, max=100_000, help="Actor/critic input size (observation + goal)."),
+    act_dim: int = typer.Option(4, "--act-dim", min=1, max=10_000, help="Action size."),
     hidden: str = typer.Option("256,256", "--hidden", help="Hidden widths, comma separated."),
-    batch: int = typer.Option(256, "--batch", help="Batch size."),
-    updates: int = typer.Option(100, "--updates", help="Gradient steps per repeat."),
-    repeats: int = typer.Option(5, "--repeats", help="Interleaved repeats; medians are reported."),
-    threads: int = typer.Option(1, "--threads", help="torch threads for both."),
+    batch: int = typer.Option(256, "--batch", min=1, max=1 << 20, help="Batch size."),
+    updates: int = typer.Option(100, "--updates", min=1, help="Gradient steps per repeat."),
+    repeats: int = typer.Option(5, "--repeats", min=1, help="Interleaved repeats; medians are reported."),
+    threads: int = typer.Option(1, "--threads", min=1, max=1024, help="torch threads for both."),
     bf16: Optional[bool] = typer.Option(None, "--bf16/--no-bf16", help="Also measure ours with bf16 autocast "
                                         "\\[default: where the device has native bf16, as the cpu preset]."),
     device: str = typer.Option("cpu", "--device", help="Where both SACs run: auto, cpu, cuda or cuda:N."),
@@ -55,6 +55,8 @@ def bench_update(
         widths = tuple(int(h) for h in hidden.split(","))
     except ValueError:
         raise UsageError(f"--hidden expects comma-separated integers, got {hidden!r}") from None
+    if not all(1 <= w <= 65536 for w in widths):
+        raise UsageError(f"--hidden widths must be in [1, 65536], got {hidden!r}")
     result = run(obs_dim, act_dim, widths, batch, updates, repeats, threads, bf16, device=device)
     _show(f"bench update (medians of {repeats})", result, as_json)
 
@@ -62,9 +64,9 @@ def bench_update(
 def bench_relabel(
     env: str = typer.Option(..., "--env", help="Environment short name."),
     demos: Optional[Path] = typer.Option(None, "--demos", help="Demo file \\[default: data/<env>_demos.h5]."),
-    n_demos: int = typer.Option(100, "--n-demos", help="Demos to relabel."),
-    repeats: int = typer.Option(3, "--repeats", help="Interleaved repeats; medians are reported."),
-    threads: int = typer.Option(1, "--threads", help="torch threads."),
+    n_demos: int = typer.Option(100, "--n-demos", min=1, help="Demos to relabel."),
+    repeats: int = typer.Option(3, "--repeats", min=1, help="Interleaved repeats; medians are reported."),
+    threads: int = typer.Option(1, "--threads", min=1, max=1024, help="torch threads."),
     sets: Optional[list[str]] = typer.Option(None, "--set", help="Config override key=value (e.g. relabel_window=-1)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:

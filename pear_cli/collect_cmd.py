@@ -9,6 +9,7 @@ import typer
 from rich.table import Table
 
 from pear.errors import PearError, UsageError
+from pear.splits import MAX_SEED, SPLIT_SIZE
 
 from pear_cli.common import err_console, export_with_progress, parse_sets, print_json, progress_bar
 
@@ -19,15 +20,21 @@ def register(app: typer.Typer) -> None:
 
 def collect(
     env: str = typer.Option(..., "--env", help="Environment short name or id (see `pear envs`)."),
-    episodes: int = typer.Option(100, "--episodes", "-n", help="Number of demos to keep."),
+    episodes: int = typer.Option(100, "--episodes", "-n", min=1, max=SPLIT_SIZE,
+                                 help=f"Number of demos to keep: one per configuration of the split, so at most "
+                                 f"{SPLIT_SIZE}."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output HDF5 file \\[default: data/<env>_demos.h5]."),
-    seed: int = typer.Option(0, "--seed", help="Seed of the attempt plan (configuration order, reset seeds)."),
+    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED,
+                             help="Seed of the attempt plan (configuration order, reset seeds)."),
     split: str = typer.Option("train", "--split", help="Configuration split the expert runs on: train, valid or test."),
     keep_failed: bool = typer.Option(False, "--keep-failed", help="Also keep episodes where the expert failed."),
     resume: bool = typer.Option(False, "--resume", help="Continue an interrupted file (same env, kwargs, seed, split)."),
-    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing output file."),
-    max_attempts: Optional[int] = typer.Option(None, "--max-attempts", help="Stop after this many expert attempts \\[default: 3 x episodes]."),
-    env_set: Optional[list[str]] = typer.Option(None, "--set", help="Environment constructor option key=value (repeatable)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing output file (the new one is built "
+                                   "under a temporary name and replaces the old one only when complete)."),
+    max_attempts: Optional[int] = typer.Option(None, "--max-attempts", min=1,
+                                               help="Stop after this many expert attempts \\[default: 3 x episodes]."),
+    env_set: Optional[list[str]] = typer.Option(None, "--set", help="Environment option key=value, e.g. goal_mode=fixed "
+                                                "(repeatable; an option the env does not take is a usage error)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON (no progress bar)."),
     formats: str = typer.Option("hdf5", "--format", help="Comma-separated: hdf5 (always written: the crash-safe "
                                 "primary), lerobot (FILE_lerobot/), minari; exports are made once collection is done."),

@@ -23,7 +23,8 @@ def info(
     file: Path = typer.Argument(..., help="Demo file (HDF5) written by `pear collect`."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
 ) -> None:
-    """Episodes, steps, success rate of the demos and of the expert, splits, completeness."""
+    """Episodes, steps, success rate of the demos and of the expert, splits, completeness, and how many demos
+    repeat the configuration of an earlier one (duplicates: no new scene)."""
     from pear.data.hdf5 import validate
 
     report = validate(file)
@@ -35,7 +36,7 @@ def info(
         return
     table = Table(title=str(file), show_header=False)
     for key in ("env_id", "episodes", "steps", "mean_length", "demo_success_rate", "attempts", "expert_success_rate",
-                "splits", "complete", "uncommitted"):
+                "splits", "complete", "uncommitted", "duplicates"):
         v = d[key]
         table.add_row(key, f"{v:.3f}" if isinstance(v, float) else str(v))
     out_console.print(table)
@@ -48,10 +49,12 @@ def validate_cmd(
     file: Path = typer.Argument(..., help="Demo file (HDF5) to check."),
     as_json: bool = typer.Option(False, "--json", help="Print the full report as JSON."),
 ) -> None:
-    """Exit 0 only if the file is complete and consistent: structure, shapes, dtypes, no NaN/inf, counters, masks.
+    """Exit 0 only if the file is consistent: structure, attributes, shapes (also against the env the file
+    names, where it is installed), dtypes, no NaN/inf, counters, masks.
 
     A file left by an interrupted `pear collect` is consistent (every committed episode intact) and passes,
-    with a note; resume it with `pear collect ... --resume`.
+    with a note; resume it with `pear collect ... --resume`. Demos that repeat the configuration of an
+    earlier demo are noted. A failing file gets one `error:` line (--json: the full report on stdout).
     """
     from pear.data.hdf5 import validate
 
@@ -59,11 +62,10 @@ def validate_cmd(
     if as_json:
         print_json({"ok": report.ok, "errors": report.errors, "notes": report.notes,
                     "info": report.info.to_dict() if report.info else None})
-    else:
+    elif report.ok:
         for note in report.notes:
             err_console.print(f"note: {note}")
-        if report.ok:
-            err_console.print(f"ok: {file}: {report.info.episodes} demos, {report.info.steps} steps")
+        err_console.print(f"ok: {file}: {report.info.episodes} demos, {report.info.steps} steps")
     if not report.ok:
         raise DataError(f"{file}: {report.errors[0]} ({len(report.errors)} problem(s))")
 

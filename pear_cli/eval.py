@@ -8,6 +8,7 @@ import typer
 from rich.table import Table
 
 from pear.errors import UsageError
+from pear.splits import SPLIT_SIZE
 from pear_cli.common import DEVICE_HELP, out_console, print_json
 
 
@@ -18,7 +19,8 @@ def register(app: typer.Typer) -> None:
 def eval_run(
     run: Path = typer.Option(..., "--run", help="Run folder written by `pear train`."),
     split: str = typer.Option("test", "--split", help="Configuration split: test, valid or train."),
-    episodes: int = typer.Option(100, "--episodes", "-n", help="Episodes (configurations 0..n-1 of the split)."),
+    episodes: int = typer.Option(SPLIT_SIZE, "--episodes", "-n", min=1, max=SPLIT_SIZE,
+                                 help="Episodes (configurations 0..n-1 of the split)."),
     device: str = typer.Option("auto", "--device", help=DEVICE_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
@@ -28,12 +30,10 @@ def eval_run(
     from pear.learn.evaluation import evaluate
     from pear.learn.trainer import load_run
 
-    from pear.splits import SPLIT_SIZE, SPLITS
+    from pear.splits import SPLITS
 
     if split not in SPLITS:
         raise UsageError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
-    if not 1 <= episodes <= SPLIT_SIZE:
-        raise UsageError(f"episodes must be in [1, {SPLIT_SIZE}] (configurations per split), got {episodes}")
     trainer, cfg = load_run(run, device=resolve_device(device))
     result = {"run": str(run), "algo": cfg.algo, "env": cfg.env, "env_steps": trainer.env_steps, "split": split}
     result |= evaluate(trainer.eval_env, trainer.agent, split, episodes)

@@ -10,6 +10,7 @@ from rich.table import Table
 
 from pear.errors import UsageError
 from pear.learn.algos import ALGOS
+from pear.splits import MAX_SEED
 from pear_cli.common import DEVICE_HELP, err_console, out_console, parse_sets, print_json, progress_bar
 
 if TYPE_CHECKING:
@@ -26,9 +27,10 @@ def register(app: typer.Typer) -> None:
 def train(
     algo: str = typer.Option(..., "--algo", help=f"Algorithm: {ALGO_NAMES} (`pear algos` says what each is)."),
     env: str = typer.Option(..., "--env", help="Environment short name (see `pear envs`)."),
-    seed: int = typer.Option(0, "--seed", help="Seed of networks, exploration and sampling."),
+    seed: int = typer.Option(0, "--seed", min=0, max=MAX_SEED, help="Seed of networks, exploration and sampling."),
     preset: str = typer.Option("cpu", "--preset", help="cpu (learns in minutes on 2 cores) or paper (authors' sizes)."),
-    steps: Optional[int] = typer.Option(None, "--steps", help="Total env steps \\[default: the preset's per-env value]."),
+    steps: Optional[int] = typer.Option(None, "--steps", min=1,
+                                        help="Total env steps \\[default: the preset's per-env value]."),
     demos: Optional[Path] = typer.Option(None, "--demos", help="Demo HDF5 file \\[default: data/<env>_demos.h5]."),
     sets: Optional[list[str]] = typer.Option(None, "--set", help="Override any config field, key=value, by its flat "
                                              "or dotted name: psi=0.05, imitation.psi=0.05 (repeatable)."),
@@ -39,11 +41,16 @@ def train(
     show_config: bool = typer.Option(False, "--show-config", help="Print the resolved configuration (every field, "
                                      "its value and what it does) and exit without training; with --json as JSON."),
 ) -> None:
-    """Train with the one shared loop; writes config.json, metrics.jsonl and checkpoint.pt to the run folder."""
+    """Train with the one shared loop; writes config.json, metrics.jsonl and checkpoint.pt to the run folder.
+
+    Every option and --set value is checked against its range before anything runs. The run folder is
+    locked while training writes it: a second `pear train` into the same folder gets one line (exit 4).
+    """
     from pear.learn.device import resolve_device
     from pear.learn.presets import resolve
     from pear.learn.run_folder import CHECKPOINT
     from pear.learn.trainer import Trainer
+    from pear.outputs import check_output
 
     dev = resolve_device(device)
     overrides = parse_sets(sets)
@@ -59,6 +66,7 @@ def train(
         _print_config(cfg, as_json)
         return
     out = out or Path("runs") / f"{algo}-{env}-s{seed}"
+    check_output(out, overwrite=True, inputs=[cfg.demos] if cfg.demos else [], kind="dir")
     if (out / CHECKPOINT).exists() and not resume:
         raise UsageError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
     trainer = Trainer(cfg, out, device=dev)

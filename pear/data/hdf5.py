@@ -13,10 +13,20 @@ Layout (``pear_format_version`` 1)::
 Crash safety: a demo group gets ``committed = 1`` only after all its datasets are written; then the
 counters and masks are updated and the file is flushed. A ``kill -9`` therefore leaves at most one
 uncommitted group, which every reader ignores and ``DemoWriter(resume=True)`` deletes.
+
+Outputs (pear.outputs): the writer holds the file's lock while it writes, so a second writer gets one line.
+A new file is written in place (so that a killed collection keeps its episodes); replacing an existing one
+(``overwrite``), or any file written with ``atomic=True``, is built under a temporary name and renamed into
+place when the writer closes, so the old file survives a crash. ``resume`` refuses a file that fails
+:func:`validate`.
+
+Validation checks the shapes against the environment the file names (``pear.envs.facts``) where that env
+is installed, and notes demos that repeat a configuration (same split and index) of an earlier demo.
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 from dataclasses import dataclass, field
@@ -26,7 +36,8 @@ from typing import Any, Iterator
 import h5py
 import numpy as np
 
-from pear.errors import DataError, UsageError
+from pear.errors import DataError, PearError, SystemRefused, UsageError, one_line, os_errno, os_error
+from pear.outputs import OutputLock, remove, remove_stale, temp_path
 from pear.splits import SPLITS
 
 FORMAT_VERSION = 1
@@ -74,6 +85,10 @@ class DatasetInfo:
     splits: dict[str, int]
     uncommitted: int
     mean_length: float = 0.0
+    #: demos whose (split, configuration index) an earlier demo already has: no new scene
+    duplicates: int = 0
+    #: successful demos of the train split (what training imitates)
+    successful_train: int = 0
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -91,57 +106,102 @@ class DatasetInfo:
             "steps": self.steps, "successful": self.successful, "demo_success_rate": self.demo_success_rate,
             "attempts": self.attempts, "expert_success_rate": self.expert_success_rate,
             "complete": self.complete, "splits": self.splits, "uncommitted": self.uncommitted,
-            "mean_length": self.mean_length,
+            "mean_length": self.mean_length, "duplicates": self.duplicates,
         }
+
+
+#: what h5py and numpy raise on a damaged file (besides OSError): readers turn them into DataError
+READ_ERRORS = (OSError, KeyError, ValueError, TypeError, RuntimeError, AttributeError, IndexError, UnicodeDecodeError,
+               OverflowError)
+#: errno of an open that the system refused (not a damaged file)
+_REFUSED = (errno.EACCES, errno.EPERM, errno.EISDIR, errno.ENOTDIR, errno.EMFILE, errno.ENFILE)
 
 
 def _open(path: str | os.PathLike, mode: str = "r") -> h5py.File:
     path = Path(path)
     if mode == "r" and not path.exists():
         raise UsageError(f"no such file: {path}")
+    if path.is_dir():
+        raise SystemRefused(f"{path} is a folder, not a demo file")
     try:
         return h5py.File(path, mode)
     except OSError as exc:
-        raise DataError(f"{path}: not a readable HDF5 file (truncated or corrupt?): {exc}") from None
+        if os_errno(exc) in _REFUSED or (mode != "r" and os_errno(exc) is not None):
+            raise os_error(exc, path) from None
+        raise DataError(one_line(f"{path}: not a readable HDF5 file (truncated or corrupt?): {exc}")) from None
+    except READ_ERRORS as exc:
+        raise DataError(one_line(f"{path}: not a readable HDF5 file: {exc}")) from None
+
+
+def _committed(g: Any) -> bool:
+    try:
+        return bool(int(np.asarray(g.attrs.get("committed", 0)).reshape(-1)[0]))
+    except (ValueError, TypeError, IndexError):
+        return False
 
 
 def _demo_names(data: h5py.Group, committed: bool = True) -> list[str]:
-    names = [n for n in data.keys() if n.startswith("demo_")]
-    names = [n for n in names if bool(data[n].attrs.get("committed", 0)) == committed]
+    names = [n for n in data.keys() if n.startswith("demo_") and n[5:].isdigit() and isinstance(data[n], h5py.Group)]
+    names = [n for n in names if _committed(data[n]) == committed]
     return sorted(names, key=lambda n: int(n.split("_")[1]))
 
 
 class DemoWriter:
-    """Appends episodes to a demo file, one committed group at a time (see module docstring)."""
+    """Appends episodes to a demo file, one committed group at a time (see module docstring).
+
+    ``resume`` continues an existing file (which must pass :func:`validate`), ``overwrite`` replaces one
+    (built under a temporary name, renamed into place on :meth:`close`); ``atomic`` builds even a new file
+    that way (imports: an interrupted one leaves nothing at the target). The file's lock is held from
+    here to :meth:`close` / :meth:`abort` (a second writer: :class:`~pear.errors.Busy`)."""
 
     def __init__(self, path: str | os.PathLike, env_args: dict[str, Any], *, resume: bool = False,
-                 overwrite: bool = False) -> None:
+                 overwrite: bool = False, atomic: bool = False) -> None:
         self.path = Path(path)
-        if self.path.exists() and not (resume or overwrite):
+        exists = self.path.exists()
+        if exists and self.path.is_dir():
+            raise SystemRefused(f"{self.path} is a folder; a demo file is meant")
+        if exists and not (resume or overwrite):
             raise UsageError(f"{self.path} exists; pass --resume to continue it or --overwrite to replace it")
-        if self.path.exists() and resume:
-            self.f = _open(self.path, "a")
-            if "data" not in self.f:
-                raise DataError(f"{self.path}: not a PEAR demo file (no /data group)")
-            old = json.loads(self.f["data"].attrs["env_args"])
-            if old != env_args:
-                self.f.close()
-                raise UsageError(f"cannot resume {self.path}: it was collected with {old}, not {env_args}")
-            for name in _demo_names(self.f["data"], committed=False):
-                del self.f["data"][name]
-        else:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            if self.path.exists():
-                self.path.unlink()
-            self.f = h5py.File(self.path, "w")
-            self.f.attrs["pear_format_version"] = FORMAT_VERSION
-            data = self.f.create_group("data")
-            data.attrs.update(total=0, num_demos=0, attempts=0, env_args=json.dumps(env_args), complete=0)
-            mask = self.f.create_group("mask")
-            for s in SPLITS:
-                mask.create_dataset(s, data=np.array([], dtype="S16"), maxshape=(None,))
-            self.f.flush()
+        self._lock: OutputLock | None = OutputLock(self.path).acquire()
+        self.f: h5py.File | None = None
+        self.write_path = self.path
+        try:
+            remove_stale(self.path)
+            if self.path.exists() and resume:
+                self._open_for_resume(env_args)
+            else:
+                if self.path.exists() or atomic:
+                    self.write_path = temp_path(self.path)
+                self._create(env_args)
+        except BaseException as exc:
+            self.abort()
+            if isinstance(exc, OSError):
+                raise os_error(exc, self.path) from None
+            raise
         self.data = self.f["data"]
+
+    def _open_for_resume(self, env_args: dict[str, Any]) -> None:
+        report = validate(self.path)
+        if report.errors:
+            raise DataError(f"cannot resume {self.path}: {report.errors[0]} ({len(report.errors)} problem(s); see "
+                            "`pear dataset validate`; --overwrite starts a new file)")
+        old = read_env_args(self.path)
+        if old != env_args:
+            raise UsageError(f"cannot resume {self.path}: it was collected with {old}, not {env_args}")
+        self.f = _open(self.path, "a")
+        for name in _demo_names(self.f["data"], committed=False):
+            del self.f["data"][name]
+
+    def _create(self, env_args: dict[str, Any]) -> None:
+        self.write_path.parent.mkdir(parents=True, exist_ok=True)
+        self.f = h5py.File(self.write_path, "w")
+        self.f.attrs["pear_format_version"] = FORMAT_VERSION
+        data = self.f.create_group("data")
+        data.attrs.update(total=0, num_demos=0, attempts=0, env_args=json.dumps(env_args), complete=0)
+        mask = self.f.create_group("mask")
+        for s in SPLITS:
+            mask.create_dataset(s, data=np.array([], dtype="S16"), maxshape=(None,))
+        self.f.flush()
 
     @property
     def num_demos(self) -> int:
@@ -153,10 +213,13 @@ class DemoWriter:
 
     def append(self, ep: Episode | None) -> None:
         """Commit one attempt: write its episode (or nothing, for a dropped attempt) and flush."""
-        if ep is not None:
-            self._write_group(ep)
-        self.data.attrs["attempts"] = self.attempts + 1
-        self.f.flush()
+        try:
+            if ep is not None:
+                self._write_group(ep)
+            self.data.attrs["attempts"] = self.attempts + 1
+            self.f.flush()
+        except OSError as exc:  # a full disk, a file system gone read-only
+            raise os_error(exc, self.path) from None
 
     def _write_group(self, ep: Episode) -> None:
         n = len(ep)
@@ -183,18 +246,51 @@ class DemoWriter:
         mask[-1] = name.encode()
 
     def mark_complete(self) -> None:
-        self.data.attrs["complete"] = 1
-        self.f.flush()
+        try:
+            self.data.attrs["complete"] = 1
+            self.f.flush()
+        except OSError as exc:
+            raise os_error(exc, self.path) from None
 
     def close(self) -> None:
-        if self.f.id.valid:
-            self.f.close()
+        """Finish: close the file, rename a temporary build into place, let go of the lock."""
+        try:
+            if self.f is not None and self.f.id.valid:
+                self.f.close()
+            if self.write_path != self.path and self.write_path.exists():
+                os.replace(self.write_path, self.path)
+        except OSError as exc:
+            self.abort()
+            raise os_error(exc, self.path) from None
+        finally:
+            self._release()
+
+    def abort(self) -> None:
+        """Stop after a failure: a temporary build is deleted (an existing file stays as it was); a new
+        file written in place keeps its committed episodes (``--resume`` continues it)."""
+        try:
+            if self.f is not None and self.f.id.valid:
+                self.f.close()
+        except (OSError, RuntimeError):
+            pass
+        finally:
+            if self.write_path != self.path:
+                remove(self.write_path)
+            self._release()
+
+    def _release(self) -> None:
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
 
     def __enter__(self) -> "DemoWriter":
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
 
 
 #: every array of a demo group, as h5py paths inside the group
@@ -204,33 +300,73 @@ ARRAY_KEYS = ("actions", "rewards", "dones", "successes", "states",
 
 def _load_arrays(g: h5py.Group) -> dict[str, np.ndarray]:
     """Read each array of a demo group once (checks and Episode share them)."""
-    return {k: g[k][()] for k in ARRAY_KEYS}
+    return {k: np.asarray(g[k][()]) for k in ARRAY_KEYS}
 
 
-def _episode(arrays: dict[str, np.ndarray], attrs: Any, env_id: str) -> Episode:
+def _text(value: Any) -> str:
+    return value.decode(errors="replace") if isinstance(value, bytes) else str(value)
+
+
+def _episode(arrays: dict[str, np.ndarray], attrs: dict[str, Any], env_id: str) -> Episode:
     return Episode(
         obs={k: arrays[f"obs/{k}"] for k in OBS_KEYS}, next_obs={k: arrays[f"next_obs/{k}"] for k in OBS_KEYS},
         actions=arrays["actions"], rewards=arrays["rewards"], dones=arrays["dones"],
         successes=arrays["successes"], states=arrays["states"],
-        success=bool(attrs["success"]), split=str(attrs["split"]),
-        config_index=int(attrs["config_index"]), seed=int(attrs["seed"]), env_id=env_id,
-        unstable=bool(attrs.get("unstable", 0)),
+        success=bool(attrs["success"]), split=attrs["split"],
+        config_index=attrs["config_index"], seed=attrs["seed"], env_id=env_id, unstable=bool(attrs["unstable"]),
     )
 
 
+def _integer(value: Any) -> int:
+    """An attribute that must hold one integer (numpy scalars and 1-element arrays included)."""
+    a = np.asarray(value)
+    if a.size != 1 or a.dtype.kind not in "iub":
+        raise ValueError(f"{value!r} is not an integer")
+    return int(a.reshape(-1)[0])
+
+
+def _demo_attrs(g: h5py.Group) -> tuple[dict[str, Any], list[str]]:
+    """A demo group's attributes, checked: (values, errors)."""
+    values: dict[str, Any] = {}
+    errs: list[str] = []
+    for key, lo in (("num_samples", 1), ("config_index", -1), ("seed", None), ("success", 0), ("unstable", 0)):
+        if key not in g.attrs and key == "unstable":
+            values[key] = 0
+            continue
+        try:
+            v = _integer(g.attrs[key])
+            if lo is not None and v < lo:
+                raise ValueError(f"{v} is below {lo}")
+            if key in ("success", "unstable") and v > 1:
+                raise ValueError(f"{v} is not 0 or 1")
+            values[key] = v
+        except (KeyError, ValueError, TypeError, OSError) as exc:
+            errs.append(f"attribute {key}: {'missing' if isinstance(exc, KeyError) else exc}")
+    split = _text(g.attrs.get("split", ""))
+    if split not in SPLITS:
+        errs.append(f"unknown split {split!r}")
+    values["split"] = split
+    return values, errs
+
+
 def iter_demos(path: str | os.PathLike, *, split: str | None = None) -> Iterator[Episode]:
-    """Yield the committed demos of a file (optionally one split), in order."""
+    """Yield the committed demos of a file (optionally one split), in order; the file must pass
+    :func:`validate` (one pass to check, one to yield, so that memory holds one demo at a time)."""
     if split is not None and split not in SPLITS:
         raise UsageError(f"split must be one of {SPLITS}, got {split!r}")
+    report = validate(path)
+    if report.errors:
+        raise DataError(f"{path}: {report.errors[0]}")
     with _open(path) as f:
-        env_id = _env_args(f, path).get("env_id", "")
+        env_id = str(_env_args(f, path).get("env_id", ""))
         try:
             for name in _demo_names(f["data"]):
                 g = f["data"][name]
-                if split is None or g.attrs["split"] == split:
-                    yield _episode(_load_arrays(g), g.attrs, env_id)
-        except (KeyError, OSError) as exc:
-            raise DataError(f"{path}: unreadable demo ({exc})") from None
+                attrs, _ = _demo_attrs(g)
+                if split is None or attrs["split"] == split:
+                    yield _episode(_load_arrays(g), attrs, env_id)
+        except READ_ERRORS as exc:
+            raise DataError(one_line(f"{path}: unreadable demo ({exc})")) from None
 
 
 def read_demos(path: str | os.PathLike, *, split: str | None = None) -> list[Episode]:
@@ -251,12 +387,17 @@ def read_env_args(path: str | os.PathLike) -> dict[str, Any]:
 
 
 def _env_args(f: h5py.File, path: str | os.PathLike) -> dict[str, Any]:
-    if "data" not in f or "env_args" not in f["data"].attrs:
-        raise DataError(f"{path}: not a PEAR demo file (no /data group with env_args)")
     try:
-        return json.loads(f["data"].attrs["env_args"])
-    except (json.JSONDecodeError, TypeError) as exc:
-        raise DataError(f"{path}: env_args is not valid JSON ({exc})") from None
+        if "data" not in f or not isinstance(f["data"], h5py.Group) or "env_args" not in f["data"].attrs:
+            raise DataError(f"{path}: not a PEAR demo file (no /data group with env_args)")
+        args = json.loads(_text(f["data"].attrs["env_args"]))
+    except (json.JSONDecodeError, TypeError, ValueError) as exc:
+        raise DataError(one_line(f"{path}: env_args is not valid JSON ({exc})")) from None
+    except (OSError, KeyError, RuntimeError) as exc:
+        raise DataError(one_line(f"{path}: unreadable ({exc})")) from None
+    if not isinstance(args, dict) or not isinstance(args.get("env_kwargs", {}), dict):
+        raise DataError(f"{path}: env_args is {args!r}, not a JSON object with env_kwargs options")
+    return args
 
 
 @dataclass
@@ -271,92 +412,165 @@ class ValidationReport:
 
 
 def validate(path: str | os.PathLike) -> ValidationReport:
-    """Check a demo file end to end: structure, shapes, dtypes, finiteness, counters and masks."""
+    """Check a demo file end to end: structure, attributes, shapes (also against the env the file names),
+    dtypes, finiteness, counters and masks; note repeated configurations."""
     return _scan(path, keep=False)[0]
 
 
 def _scan(path: str | os.PathLike, keep: bool) -> tuple[ValidationReport, list[Episode]]:
     """Validate every committed demo; with ``keep``, also return them as Episodes (arrays read once)."""
+    with _open(path) as f:
+        try:
+            return _scan_file(f, path, keep)
+        except PearError:
+            raise
+        except READ_ERRORS as exc:  # h5py and numpy on a damaged file: one line, never a traceback
+            raise DataError(one_line(f"{path}: unreadable ({type(exc).__name__}: {exc})")) from None
+
+
+def env_shapes(env_args: dict[str, Any]) -> tuple[dict[str, tuple[int, ...]] | None, str | None]:
+    """(the per-step shapes of the env a file names, None) where that env is installed here; else (None, why)."""
+    import pear.envs
+
+    name = env_args.get("env_name") or env_args.get("env_id") or ""
+    if not isinstance(name, str) or not name or ":" in name:
+        return None, "the file names no installed environment: shapes are not checked against one"
+    try:
+        entry = pear.envs.resolve(name)
+    except UsageError:
+        return None, f"env {name!r} is not installed here: shapes are not checked against it"
+    return pear.envs.facts(entry.name, env_args.get("env_kwargs") or {}), None
+
+
+#: the env fact each demo array's trailing shape must equal
+_ENV_FACT = {"actions": "action", "states": "state", **{f"{g}/{k}": k for g in ("obs", "next_obs") for k in OBS_KEYS}}
+_ONE_D = ("rewards", "dones", "successes")
+
+
+def _scan_file(f: h5py.File, path: str | os.PathLike, keep: bool) -> tuple[ValidationReport, list[Episode]]:
     episodes: list[Episode] = []
     errors: list[str] = []
     notes: list[str] = []
-    with _open(path) as f:
-        if f.attrs.get("pear_format_version") != FORMAT_VERSION:
-            errors.append(f"pear_format_version is {f.attrs.get('pear_format_version')!r}, expected {FORMAT_VERSION}")
-        env_args = _env_args(f, path)
-        data = f["data"]
-        names = _demo_names(data)
-        uncommitted = len(_demo_names(data, committed=False))
-        if uncommitted:
-            notes.append(f"{uncommitted} uncommitted demo group(s) from an interrupted write (ignored; --resume removes them)")
-        dims: dict[str, tuple[int, ...]] = {}
-        steps = successful = 0
-        lengths: list[int] = []
-        splits = {s: 0 for s in SPLITS}
-        for name in names:
-            g = data[name]
-            try:
-                arrays = _load_arrays(g)
-            except (KeyError, OSError) as exc:
-                errors.append(f"{name}: unreadable ({exc})")
-                continue
-            demo_errors = _check_demo(arrays, int(g.attrs.get("num_samples", -1)), dims)
-            errors.extend(f"{name}: {e}" for e in demo_errors)
-            if keep and not demo_errors:
-                episodes.append(_episode(arrays, g.attrs, env_args.get("env_id", "")))
-            n = int(g.attrs.get("num_samples", -1))
-            steps += n
-            lengths.append(n)
-            successful += int(bool(g.attrs.get("success", 0)))
-            split = str(g.attrs.get("split", ""))
-            if split not in splits:
-                errors.append(f"{name}: unknown split {split!r}")
-            else:
-                splits[split] += 1
-        if int(data.attrs.get("total", -1)) != steps:
-            errors.append(f"data.attrs['total'] = {data.attrs.get('total')} but the demos hold {steps} steps")
-        if int(data.attrs.get("num_demos", -1)) != len(names):
-            errors.append(f"data.attrs['num_demos'] = {data.attrs.get('num_demos')} but {len(names)} demos are committed")
-        if "mask" not in f:
+    if f.attrs.get("pear_format_version") != FORMAT_VERSION:
+        errors.append(f"pear_format_version is {f.attrs.get('pear_format_version')!r}, expected {FORMAT_VERSION}")
+    env_args = _env_args(f, path)
+    try:
+        shapes, why = env_shapes(env_args)
+    except UsageError as exc:
+        shapes, why = None, None
+        errors.append(f"env_args: {exc}")
+    if why:
+        notes.append(why)
+    data = f["data"]
+    names = _demo_names(data)
+    uncommitted = len(_demo_names(data, committed=False))
+    if uncommitted:
+        notes.append(f"{uncommitted} uncommitted demo group(s) from an interrupted write (ignored; --resume removes them)")
+    dims: dict[str, tuple[int, ...]] = {}
+    steps = successful = successful_train = 0
+    lengths: list[int] = []
+    splits = {s: 0 for s in SPLITS}
+    seen: dict[tuple[str, int], str] = {}
+    repeats: list[str] = []
+    for name in names:
+        g = data[name]
+        attrs, attr_errors = _demo_attrs(g)
+        errors.extend(f"{name}: {e}" for e in attr_errors)
+        try:
+            arrays = _load_arrays(g)
+        except READ_ERRORS as exc:
+            errors.append(one_line(f"{name}: unreadable ({exc})"))
+            continue
+        n = attrs.get("num_samples", -1)
+        demo_errors = _check_demo(arrays, n, dims, shapes)
+        errors.extend(f"{name}: {e}" for e in demo_errors)
+        if attr_errors or demo_errors:
+            continue
+        if keep:
+            episodes.append(_episode(arrays, attrs, str(env_args.get("env_id", ""))))
+        steps += n
+        lengths.append(n)
+        successful += attrs["success"]
+        successful_train += attrs["success"] and attrs["split"] == "train"
+        splits[attrs["split"]] += 1
+        where = (attrs["split"], attrs["config_index"])
+        if where[1] >= 0 and where in seen:
+            repeats.append(f"{name} ({where[0]} {where[1]}, as {seen[where]})")
+        seen.setdefault(where, name)
+    if not errors:  # counters and masks are only worth comparing with intact demos
+        if _attr_int(data, "total") != steps:
+            errors.append(f"data.attrs['total'] = {data.attrs.get('total')!r} but the demos hold {steps} steps")
+        if _attr_int(data, "num_demos") != len(names):
+            errors.append(f"data.attrs['num_demos'] = {data.attrs.get('num_demos')!r} but {len(names)} demos are "
+                          "committed")
+        if "mask" not in f or not isinstance(f["mask"], h5py.Group):
             errors.append("no /mask group")
         else:
             for s in SPLITS:
-                listed = sorted(x.decode() for x in f["mask"][s][()]) if s in f["mask"] else None
-                expected = sorted(n for n in names if data[n].attrs.get("split") == s)
+                ds = f["mask"].get(s)
+                listed = sorted(_text(x) for x in np.asarray(ds[()]).reshape(-1)) if isinstance(ds, h5py.Dataset) \
+                    else None
+                expected = sorted(n for n in names if _text(data[n].attrs.get("split")) == s)
                 if listed != expected:
                     errors.append(f"mask/{s} lists {listed} but the demos of that split are {expected}")
-        attempts = int(data.attrs.get("attempts", 0))
-        if attempts < len(names):
-            errors.append(f"attempts = {attempts} is less than the {len(names)} demos")
-        info = DatasetInfo(
-            path=str(path), env_id=env_args.get("env_id", ""), env_args=env_args, episodes=len(names),
-            steps=steps, successful=successful, attempts=attempts, complete=bool(data.attrs.get("complete", 0)),
-            splits=splits, uncommitted=uncommitted, mean_length=float(np.mean(lengths)) if lengths else 0.0,
-        )
-        if not info.complete:
-            notes.append("collection did not finish (resume it with `pear collect ... --resume`)")
+    attempts = _attr_int(data, "attempts")
+    if attempts is None or attempts < len(names):
+        errors.append(f"attempts = {data.attrs.get('attempts')!r} is less than the {len(names)} demos")
+    if repeats:
+        notes.append(f"{len(repeats)} demo(s) repeat the configuration of an earlier demo, so add no new scene: "
+                     + ", ".join(repeats[:3]) + (" ..." if len(repeats) > 3 else ""))
+    complete = _attr_int(data, "complete")
+    info = DatasetInfo(
+        path=str(path), env_id=str(env_args.get("env_id", "")), env_args=env_args, episodes=len(names),
+        steps=steps, successful=successful, attempts=attempts or 0, complete=bool(complete), splits=splits,
+        uncommitted=uncommitted, mean_length=float(np.mean(lengths)) if lengths else 0.0, duplicates=len(repeats),
+        successful_train=successful_train,
+    )
+    if not info.complete:
+        notes.append("collection did not finish (resume it with `pear collect ... --resume`)")
     return ValidationReport(info, errors, notes), episodes
 
 
-def _check_demo(arrays: dict[str, np.ndarray], n: int, dims: dict[str, tuple[int, ...]]) -> list[str]:
-    """Errors of one demo's arrays; ``dims`` carries per-array trailing shapes across demos."""
+def _attr_int(obj: Any, key: str) -> int | None:
+    try:
+        return _integer(obj.attrs[key])
+    except (KeyError, ValueError, TypeError, OSError):
+        return None
+
+
+def _check_demo(arrays: dict[str, np.ndarray], n: int, dims: dict[str, tuple[int, ...]],
+                shapes: dict[str, tuple[int, ...]] | None = None) -> list[str]:
+    """Errors of one demo's arrays; ``dims`` carries per-array trailing shapes across demos; ``shapes`` are
+    the env's (:func:`env_shapes`), where known."""
     errs: list[str] = []
     for key, a in arrays.items():
         if a.shape[:1] != (n,):
             errs.append(f"{key} has {a.shape[0] if a.shape else 0} rows, num_samples is {n}")
             continue
+        if a.ndim != (1 if key in _ONE_D else 2):
+            errs.append(f"{key} has shape {a.shape}, expected (N{', d' if key not in _ONE_D else ''})")
+            continue
         tail, dim_key = a.shape[1:], key.split("/")[-1]  # obs/x and next_obs/x share one shape
         if dims.setdefault(dim_key, tail) != tail:
             errs.append(f"{key} has shape {a.shape}, other demos have (N, *{dims[dim_key]})")
+        fact = _ENV_FACT.get(key)
+        if shapes and fact in shapes and tail != tuple(shapes[fact]):
+            errs.append(f"{key} has {tail[0] if tail else 0} columns, the env's {fact.replace('_', ' ')} has "
+                        f"{shapes[fact][0] if shapes[fact] else 0}")
         if a.dtype.kind not in "fiub":
             errs.append(f"{key} has dtype {a.dtype}")
         elif a.dtype.kind == "f" and not np.all(np.isfinite(a)):
             errs.append(f"{key} contains NaN or inf")
     if errs:
         return errs
+    if arrays["obs/achieved_goal"].shape[1:] != arrays["obs/desired_goal"].shape[1:]:
+        errs.append(f"achieved_goal has shape {arrays['obs/achieved_goal'].shape[1:]}, desired_goal "
+                    f"{arrays['obs/desired_goal'].shape[1:]}")
     if n > 0:
-        if not np.array_equal(arrays["obs/observation"][1:], arrays["next_obs/observation"][:-1]):
-            errs.append("obs[t+1] != next_obs[t]: steps are not contiguous")
+        for k in OBS_KEYS:
+            if not np.array_equal(arrays[f"obs/{k}"][1:], arrays[f"next_obs/{k}"][:-1]):
+                errs.append(f"obs[t+1] != next_obs[t] ({k}): steps are not contiguous")
+                break
         if int(arrays["dones"][-1]) != 1:
             errs.append("the last step is not marked done")
     return errs

@@ -12,7 +12,8 @@ import os
 from pathlib import Path
 from typing import Any, Sequence
 
-from pear.errors import DataError
+from pear.errors import DataError, UsageError
+from pear.outputs import remove, temp_path, write_failure, write_text
 
 CONFIG, METRICS, CHECKPOINT, SNAPSHOTS = "config.json", "metrics.jsonl", "checkpoint.pt", "snapshots"
 #: the env options the run trained and evaluated with (from the demo file), for reports to tell variants apart
@@ -22,18 +23,47 @@ PROVENANCE = "provenance.json"
 
 
 def atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    """Replace ``path`` with ``text`` through a temporary beside it (removed if the write fails)."""
+    write_text(path, text)
 
 
 def atomic_save(obj: Any, path: Path) -> None:
-    """``torch.save`` to a temporary name, then rename into place."""
+    """``torch.save`` to a temporary name, then rename into place. A failed save (a full disk: torch reports
+    it as RuntimeError) removes the temporary and is one PearError naming the file."""
     import torch
 
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+    tmp = temp_path(path)
+    try:
+        torch.save(obj, tmp)
+        os.replace(tmp, path)
+    except BaseException as exc:
+        remove(tmp)
+        if isinstance(exc, (OSError, RuntimeError)):
+            raise write_failure(exc, path) from None
+        raise
+
+
+def read_json(path: Path) -> Any:
+    """A JSON file of a run folder; DataError for one that is cut, binary or not JSON."""
+    try:
+        return json.loads(path.read_bytes().decode("utf-8"))
+    except (ValueError, UnicodeDecodeError) as exc:  # JSONDecodeError is a ValueError
+        raise DataError(f"{path}: unreadable ({' '.join(str(exc).split())})") from None
+
+
+def read_config(run: str | os.PathLike):
+    """The :class:`~pear.learn.config.TrainConfig` of a run folder's config.json. A file that is not JSON,
+    or whose values fail the fields' types, choices or ranges, is bad data (DataError)."""
+    from pear.learn.config import TrainConfig
+
+    path = Path(run) / CONFIG
+    raw = read_json(path)
+    if not isinstance(raw, dict):
+        raise DataError(f"{path}: not a config (a JSON object of fields)")
+    try:
+        return TrainConfig.from_dict(raw)
+    except UsageError as exc:
+        raise DataError(f"{path}: {exc}") from None
 
 
 def write_metrics(path: Path, rows: Sequence[dict]) -> None:
@@ -46,10 +76,10 @@ def add_provenance(run: Path, entry: dict[str, Any], update: bool = False) -> No
     starts: list[dict[str, Any]] = []
     if path.exists():
         try:
-            starts = json.loads(path.read_text())["starts"]
-        except (ValueError, KeyError, TypeError) as exc:
-            raise DataError(f"cannot read {path}: {exc}") from exc
-    if update and starts:
+            starts = list(read_json(path)["starts"])
+        except (KeyError, TypeError) as exc:
+            raise DataError(f"cannot read {path}: {exc}") from None
+    if update and starts and isinstance(starts[-1], dict):
         starts[-1].update(entry)
     else:
         starts.append(entry)

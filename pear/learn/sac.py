@@ -28,25 +28,37 @@ from torch import nn
 
 @dataclass
 class SACConfig:
-    hidden: tuple[int, ...] = field(default=(256, 256), metadata={"help": "hidden layer widths of actor and critics"})
-    lr: float = field(default=1e-3, metadata={"help": "Adam learning rate (actor, critics, temperature)"})
-    gamma: float = field(default=0.98, metadata={"help": "discount factor"})
-    tau: float = field(default=0.05, metadata={"help": "target update rate per update (authors: 0.2 = polyak 0.8)"})
-    alpha: float = field(default=0.05, metadata={"help": "entropy temperature (initial value when tuned)"})
+    """SAC's settings; each field's metadata holds its help and its bounds (``ge`` >=, ``gt`` >, ``le`` <=,
+    ``lt`` <; for ``hidden`` each width), checked by ``pear.learn.config.TrainConfig.from_dict``."""
+
+    hidden: tuple[int, ...] = field(default=(256, 256), metadata={"help": "hidden layer widths of actor and critics",
+                                                                      "ge": 1, "le": 65536})
+    lr: float = field(default=1e-3, metadata={"help": "Adam learning rate (actor, critics, temperature)",
+                                                     "gt": 0, "le": 1})
+    gamma: float = field(default=0.98, metadata={"help": "discount factor", "gt": 0, "lt": 1})
+    tau: float = field(default=0.05, metadata={"help": "target update rate per update (authors: 0.2 = polyak 0.8)",
+                                                      "gt": 0, "le": 1})
+    alpha: float = field(default=0.05, metadata={"help": "entropy temperature (initial value when tuned)",
+                                                        "ge": 0})
     autotune: bool = field(default=False, metadata={"help": "tune alpha toward target_entropy (else fixed)"})
     target_entropy: float | None = field(default=None, metadata={"help": "tuning target; None = -action_dim"})
     clip_target: bool = field(default=True, metadata={"help": "clip TD targets to [q_low, 0] (sparse -1/0 rewards)"})
     q_low: float | None = field(default=None, metadata={"help": "lower bound of the clipped targets; None = -1/(1-gamma) "
-                                                                "(HAC's high level: -c)"})
-    rl_scale: float = field(default=1.0, metadata={"help": "weight of the RL actor loss (authors: 0.001 with psi 0.005)"})
+                                                                "(HAC's high level: -c)",
+                                                                "lt": 0})
+    rl_scale: float = field(default=1.0, metadata={"help": "weight of the RL actor loss (authors: 0.001 with psi 0.005)",
+                                                          "ge": 0})
     q_normalize: bool = field(default=False, metadata={"help": "divide the RL actor loss by mean |Q| (TD3+BC style), so "
                                                            "its weight against the IL terms stays fixed as Q grows"})
-    action_l2: float = field(default=0.0, metadata={"help": "weight of the mean squared action penalty on the actor"})
-    actor_beta1: float = field(default=0.9, metadata={"help": "Adam beta1 of the actor (0.5 where it is a GAN's generator)"})
+    action_l2: float = field(default=0.0, metadata={"help": "weight of the mean squared action penalty on the actor",
+                                                           "ge": 0})
+    actor_beta1: float = field(default=0.9, metadata={"help": "Adam beta1 of the actor (0.5 where it is a GAN's generator)",
+                                                             "ge": 0, "lt": 1})
     bf16: bool = field(default=False, metadata={"help": "bf16 autocast for forward passes (CPU AMX/AVX512-BF16)"})
     actor_avg: float = field(default=0.0, metadata={"help": "rate of a Polyak average of the actor's weights, moved "
                                                            "after every update, that acts wherever the agent acts "
-                                                           "deterministically (evaluation); 0 = the online actor"})
+                                                           "deterministically (evaluation); 0 = the online actor",
+                                                           "ge": 0, "le": 1})
 
 
 @functools.lru_cache(maxsize=1)

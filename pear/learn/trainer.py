@@ -23,47 +23,52 @@ import numpy as np
 import torch
 
 import pear.envs
-from pear.errors import DataError, UsageError
+from pear.errors import DataError, SystemRefused, UsageError
 from pear.learn import provenance
 from pear.learn.agents import EnvSpec, demo_arrays, make_agent
 from pear.learn.evaluation import evaluate, rollout
 from pear.learn.forked import ForkedCall
 from pear.learn.config import TrainConfig
+from pear.learn.demo_files import demo_env_kwargs, needs_demos  # noqa: F401 (demo_env_kwargs: part of this API)
 from pear.learn.relabel import DemoArrays
 from pear.learn.run_folder import (CHECKPOINT, CONFIG, ENV_FILE, METRICS, add_provenance, atomic_save,
-                                   atomic_write_text, snapshot_path, write_metrics)
+                                   atomic_write_text, read_config, snapshot_path, write_metrics)
+from pear.outputs import OutputLock, remove_stale_in
 from pear.splits import SPLIT_SIZE
 
 #: the fields of a metrics row that its evaluation fills in
 EVAL_KEYS = ("test_success", "test_episodes", "train_success", "nonstationarity")
 
 
-def demo_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
-    """The env options the demos were collected with (e.g. maze ``goal_mode``, pick ``obs_mode``), so that
-    training and evaluation run the environment the demos came from; {} without a demo file."""
-    if not cfg.demos or not Path(cfg.demos).exists() or ":" in cfg.env:
-        return {}
-    from pear.data.hdf5 import read_env_args
-    args = read_env_args(cfg.demos)
-    name = args.get("env_name")
-    if name and pear.envs.resolve(cfg.env).name != name:
-        raise UsageError(f"{cfg.demos} holds demos of env {name!r}, not {cfg.env!r}")
-    return dict(args.get("env_kwargs") or {})
-
-
 def load_demos(cfg: TrainConfig) -> list[DemoArrays]:
     """Successful train-split demos of ``cfg.demos`` (none for algorithms without imitation)."""
     if not cfg.demos:
-        if cfg.imitation.term != "none" or cfg.relabel.mode != "none":
+        if needs_demos(cfg):
             raise UsageError(f"algo {cfg.algo} needs demonstrations: pass --demos FILE.h5")
         return []
     from pear.data.hdf5 import read_demos
-    if not Path(cfg.demos).exists():
-        raise UsageError(f"demo file not found: {cfg.demos}")
+    if not Path(cfg.demos).is_file():
+        raise UsageError(f"demo file not found: {cfg.demos}" + (" (it is a folder)" if Path(cfg.demos).is_dir() else ""))
     demos = demo_arrays(read_demos(cfg.demos, split="train"), cfg.n_demos, cfg.demo_tail)
-    if not demos and (cfg.imitation.term != "none" or cfg.relabel.mode != "none"):
+    if not demos and needs_demos(cfg):
         raise DataError(f"{cfg.demos} holds no successful train-split demos")
     return demos
+
+
+def check_demo_shapes(env: Any, demos: Sequence[DemoArrays], cfg: TrainConfig) -> None:
+    """DataError unless every demo has the env's observation, goal and (env-step agents) action sizes."""
+    space = env.observation_space
+    want = {"observation": space["observation"].shape, "achieved goal": space["achieved_goal"].shape,
+            "desired goal": space["desired_goal"].shape}
+    if not cfg.structure.primitives:  # a primitive agent acts in primitives, never with the demos' actions
+        want["action"] = env.action_space.shape
+    for i, d in enumerate(demos):
+        got = {"observation": d.obs.shape[1:], "achieved goal": d.ag.shape[1:], "desired goal": d.goal.shape[1:],
+               "action": d.actions.shape[1:]}
+        for what, shape in want.items():
+            if got[what] != tuple(shape):
+                raise DataError(f"{cfg.demos}: the demos' {what} has size {got[what]}, env {cfg.env} has "
+                                f"{tuple(shape)} (demos of another env or env option?)")
 
 
 def _no_nan(row: dict[str, Any]) -> dict[str, Any]:
@@ -93,7 +98,11 @@ class Trainer:
         if cfg.train_configs == "fresh" and not hasattr(self.env.unwrapped, "sample_training_config"):
             raise UsageError(f"train_configs=fresh needs an env that draws fresh configurations; {cfg.env} does not")
         self.demos = list(demos) if demos is not None else load_demos(cfg)
+        check_demo_shapes(self.env, self.demos, cfg)
         self.spec = EnvSpec.from_env(self.env, self.demos, cfg.structure.c)
+        if cfg.replay.buffer_size < self.spec.horizon + 1:
+            raise UsageError(f"buffer_size {cfg.replay.buffer_size} cannot hold one episode of {cfg.env}: it must "
+                             f"be at least {self.spec.horizon + 1}")
         self.agent = make_agent(cfg, self.spec, self.demos, self.rng, self.device)
         self.env_steps = self.episodes = 0
         self.next_eval = 0
@@ -144,15 +153,24 @@ class Trainer:
         path = self.out / CHECKPOINT
         if not path.exists():
             return False
-        try:
-            state = torch.load(path, weights_only=False, map_location=self.device)
-        except Exception as exc:  # a torn or foreign file: the atomic writer never leaves one
-            raise DataError(f"cannot read checkpoint {path}: {exc}") from exc
+        state = read_checkpoint(path, self.device)
         # fields added since the run started take their defaults
-        if json.loads(TrainConfig.from_dict(state["config"]).to_json()) != json.loads(self.cfg.to_json()):
+        try:
+            started = TrainConfig.from_dict(state["config"])
+        except (KeyError, TypeError, UsageError) as exc:
+            raise DataError(f"{path}: no readable config in the checkpoint ({exc})") from None
+        if json.loads(started.to_json()) != json.loads(self.cfg.to_json()):
             raise UsageError(f"{self.out} was started with another config; use a new --out or the same options")
-        self.load_state_dict(state)
+        self.load_checkpoint(state, path)
         return True
+
+    def load_checkpoint(self, state: Any, path: Path) -> None:
+        """:meth:`load_state_dict`, with a checkpoint that does not fit this agent as bad data."""
+        try:
+            self.load_state_dict(state)
+        except (KeyError, IndexError, TypeError, ValueError, RuntimeError, AttributeError) as exc:
+            raise DataError(f"{path} does not fit the run's config ({type(exc).__name__}: "
+                            f"{' '.join(str(exc).split())[:300]})") from None
 
     # ------------------------------------------------------------ loop
     def _eval_fields(self, final: bool) -> dict[str, Any]:
@@ -203,8 +221,25 @@ class Trainer:
         """Train until ``cfg.steps`` env steps, then a final evaluation with ``final_eval_episodes``.
         ``progress(env_steps, row)`` comes after every episode (row None) and when a metrics row is
         complete: at once when evaluating in-process, when the child reports with ``eval_async``."""
+        with self.lock():
+            return self._run(progress)
+
+    def lock(self) -> OutputLock:
+        """The run folder's lock, held while training writes it: a second trainer of the same folder (a
+        second `pear train`, the orphan of a killed sweep) gets one line instead of writing over it."""
+        if self.out.exists() and not self.out.is_dir():
+            raise SystemRefused(f"{self.out} is a file; a run folder is meant")
+        return OutputLock(self.out)
+
+    def _run(self, progress: Callable[[int, dict | None], None] | None) -> list[dict[str, Any]]:
         cfg = self.cfg
-        self.out.mkdir(parents=True, exist_ok=True)
+        try:
+            self.out.mkdir(parents=True, exist_ok=True)
+        except FileExistsError:
+            raise SystemRefused(f"{self.out} is a file; a run folder is meant") from None
+        remove_stale_in(self.out)
+        if (self.out / "snapshots").is_dir():
+            remove_stale_in(self.out / "snapshots")
         atomic_write_text(self.out / CONFIG, cfg.to_json())
         env_file = {"env": cfg.env, "env_kwargs": self.env_kwargs}
         atomic_write_text(self.out / ENV_FILE, json.dumps(env_file, sort_keys=True))
@@ -274,16 +309,23 @@ def load_run(run: str | os.PathLike, *, demos_path: str | None = None, device: t
     """(trainer, config) of a run folder with its checkpoint loaded onto ``device`` (whichever device it was
     saved from), for eval and relabel."""
     run = Path(run)
-    if not (run / CONFIG).exists() or not (run / CHECKPOINT).exists():
+    if not (run / CONFIG).is_file() or not (run / CHECKPOINT).is_file():
         raise UsageError(f"{run} is not a run folder (needs {CONFIG} and {CHECKPOINT})")
-    cfg = TrainConfig.from_dict(json.loads((run / CONFIG).read_text()))
+    cfg = read_config(run)
     if demos_path:
         cfg.demos = demos_path
     demos = load_demos(cfg) if cfg.demos and Path(cfg.demos).exists() else []
     trainer = Trainer(cfg, run, demos=demos, device=device)
-    try:
-        state = torch.load(run / CHECKPOINT, weights_only=False, map_location=trainer.device)
-    except Exception as exc:
-        raise DataError(f"cannot read checkpoint {run / CHECKPOINT}: {exc}") from exc
-    trainer.load_state_dict(state)
+    trainer.load_checkpoint(read_checkpoint(run / CHECKPOINT, trainer.device), run / CHECKPOINT)
     return trainer, cfg
+
+
+def read_checkpoint(path: Path, device: torch.device) -> dict[str, Any]:
+    """A checkpoint onto ``device``; DataError for a torn, foreign or damaged file."""
+    try:
+        state = torch.load(path, weights_only=False, map_location=device)
+    except Exception as exc:  # a torn or foreign file: the atomic writer never leaves one
+        raise DataError(f"cannot read checkpoint {path}: {' '.join(str(exc).split())[:300]}") from None
+    if not isinstance(state, dict):
+        raise DataError(f"cannot read checkpoint {path}: not a checkpoint of this project")
+    return state

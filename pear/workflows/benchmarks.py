@@ -104,7 +104,7 @@ def bench_relabel(env: str, demos_path: str, algo: str = "pear-irl", preset: str
     import pear.envs
     from pear.learn.agents import EnvSpec, HierarchicalAgent
     from pear.learn.presets import resolve
-    from pear.learn.trainer import load_demos
+    from pear.learn.trainer import check_demo_shapes, demo_env_kwargs, load_demos
 
     torch.set_num_threads(threads)
     cfg = resolve(algo, env, preset, {"demos": demos_path, "n_demos": n_demos, **(sets or {})})
@@ -112,7 +112,9 @@ def bench_relabel(env: str, demos_path: str, algo: str = "pear-irl", preset: str
         raise UsageError(f"{algo} does not use adaptive relabeling")
     demos = load_demos(cfg)
     torch.manual_seed(0)
-    spec = EnvSpec.from_env(pear.envs.make(cfg.env), demos, cfg.structure.c)
+    env_ = pear.envs.make(cfg.env, **demo_env_kwargs(cfg))
+    check_demo_shapes(env_, demos, cfg)
+    spec = EnvSpec.from_env(env_, demos, cfg.structure.c)
     agent = HierarchicalAgent(cfg, spec, demos, np.random.default_rng(0))
     modes = ("lockstep", "per_demo", "per_candidate")
     times: dict[str, list[float]] = {m: [] for m in modes}

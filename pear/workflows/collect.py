@@ -12,7 +12,7 @@ import numpy as np
 import pear.envs
 from pear.data.hdf5 import OBS_KEYS, DemoWriter, Episode
 from pear.errors import Interrupted, UsageError
-from pear.splits import SPLITS
+from pear.splits import SPLIT_SIZE, SPLITS
 from pear.experts import Expert, make_expert
 
 
@@ -49,11 +49,21 @@ def rollout(env: Any, expert: Expert, *, split: str, index: int, seed: int) -> E
     )
 
 
-def attempt_plan(seed: int, attempt: int, pool_size: int = 100) -> tuple[int, int]:
-    """(configuration index, reset seed) of attempt number ``attempt``: a fixed function of the seed,
-    so that a resumed collection continues exactly where the killed one stopped."""
+def attempt_plan(seed: int, attempt: int, taken: frozenset[int] | set[int] = frozenset(),
+                 pool_size: int = SPLIT_SIZE) -> tuple[int, int]:
+    """(configuration index, reset seed) of attempt number ``attempt``.
+
+    The split's configurations are visited in an order fixed by the seed, one pass after another; an
+    attempt takes the first configuration from its place in that order on that holds no demo yet
+    (``taken``), so the first pass visits every configuration once and the retries after an expert's
+    failures go to configurations still without a demo, never to one that has a demo already. A function of
+    the seed and the file's demos: a resumed collection continues exactly where the killed one stopped."""
     order = np.random.default_rng([seed, 1]).permutation(pool_size)
-    return int(order[attempt % pool_size]), seed * 1_000_003 + attempt
+    for k in range(pool_size):
+        index = int(order[(attempt + k) % pool_size])
+        if index not in taken:
+            return index, seed * 1_000_003 + attempt
+    raise UsageError(f"every one of the split's {pool_size} configurations has a demo already")
 
 
 @dataclass
@@ -86,14 +96,23 @@ def collect(env_name: str, episodes: int, out: str | Path, *, seed: int = 0, spl
 
     Attempts follow :func:`attempt_plan`; stops after ``max_attempts`` (default 3 x episodes).
     Unstable episodes (MuJoCo blow-ups) are never kept. ``progress(kept, attempts)`` is called after
-    each committed attempt.
+    each committed attempt. A split has :data:`~pear.splits.SPLIT_SIZE` configurations and each gets at most
+    one demo, so ``episodes`` is at most that: more would only repeat scenes.
     """
-    if episodes < 1:
-        raise UsageError(f"--episodes must be at least 1, got {episodes}")
+    if not 1 <= episodes <= SPLIT_SIZE:
+        raise UsageError(f"--episodes must be in [1, {SPLIT_SIZE}]: a split has {SPLIT_SIZE} configurations and "
+                         f"each gets at most one demo (more would repeat them); got {episodes}")
     if split not in SPLITS:
         raise UsageError(f"--split must be one of {', '.join(SPLITS)}, got {split!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise UsageError(f"--seed must be a non-negative integer, got {seed!r}")
+    if max_attempts is not None and max_attempts < 1:
+        raise UsageError(f"--max-attempts must be at least 1, got {max_attempts}")
     entry = pear.envs.resolve(env_name)
     env_kwargs = dict(env_kwargs or {})
+    pear.envs.check_options(entry.name, env_kwargs, render=False)
+    out = Path(out)
+    replacing = overwrite and not resume and out.is_file()
     env = pear.envs.make(entry.name, **env_kwargs)
     expert = make_expert(entry.name)
     env_args = {"env_name": entry.name, "env_id": entry.env_id, "env_kwargs": env_kwargs, "type": "pear",
@@ -104,25 +123,36 @@ def collect(env_name: str, episodes: int, out: str | Path, *, seed: int = 0, spl
     try:
         with DemoWriter(out, env_args, resume=resume, overwrite=overwrite) as writer:
             successful = writer.num_demos if not keep_failed else _count_successes(writer)
+            taken = _configurations(writer)
             while writer.num_demos < episodes and writer.attempts < max_attempts:
-                index, ep_seed = attempt_plan(seed, writer.attempts)
+                index, ep_seed = attempt_plan(seed, writer.attempts, taken)
                 ep = rollout(env, expert, split=split, index=index, seed=ep_seed)
                 successful += int(ep.success and not ep.unstable)
                 unstable += int(ep.unstable)
                 keep = not ep.unstable and (ep.success or keep_failed)
                 steps += len(ep)
                 writer.append(ep if keep else None)
+                if keep:
+                    taken.add(index)
                 if progress:
                     progress(writer.num_demos, writer.attempts)
             if writer.num_demos >= episodes:
                 writer.mark_complete()
             kept, attempts = writer.num_demos, writer.attempts
     except KeyboardInterrupt:
+        if replacing:
+            raise Interrupted(f"interrupted; {out} is as it was (the replacement was not finished)") from None
         raise Interrupted(f"interrupted; every completed episode is saved in {out} (continue with --resume)") from None
     finally:
         env.close()
     return CollectResult(str(out), entry.env_id, kept, attempts, successful, unstable, steps,
                          time.perf_counter() - t0)
+
+
+def _configurations(writer: DemoWriter) -> set[int]:
+    """The configuration indices that already have a demo in the file."""
+    return {int(writer.data[n].attrs["config_index"]) for n in writer.data if n.startswith("demo_")
+            and writer.data[n].attrs.get("committed", 0)}
 
 
 def _count_successes(writer: DemoWriter) -> int:

@@ -1,0 +1,55 @@
+"""What a training run asks of its demo file before it starts: whether it needs one, the env options it was
+collected with, and whether it fits the run (checked by `pear train` and, for a whole grid before its first
+job, by `pear sweep`). Imports no environment module: the sweep checks its grid without loading MuJoCo
+until a demo file names an env whose facts it must ask."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pear.envs
+from pear.errors import DataError, UsageError
+from pear.learn.config import TrainConfig
+
+
+def needs_demos(cfg: TrainConfig) -> bool:
+    """Whether the algorithm imitates or relabels demos (else a demo file is optional)."""
+    return cfg.imitation.term != "none" or cfg.relabel.mode != "none"
+
+
+def demo_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
+    """The env options the demos were collected with (e.g. maze ``goal_mode``, pick ``obs_mode``), so that
+    training and evaluation run the environment the demos came from; {} without a demo file."""
+    if not cfg.demos or not Path(cfg.demos).is_file() or ":" in cfg.env:
+        return {}
+    from pear.data.hdf5 import read_env_args
+    args = read_env_args(cfg.demos)
+    name = args.get("env_name")
+    if name and pear.envs.resolve(cfg.env).name != name:
+        raise UsageError(f"{cfg.demos} holds demos of env {name!r}, not {cfg.env!r}")
+    kwargs = args.get("env_kwargs") or {}
+    if not isinstance(kwargs, dict):
+        raise DataError(f"{cfg.demos}: env_kwargs is {kwargs!r}, not a set of options")
+    return dict(kwargs)
+
+
+def check_demo_file(cfg: TrainConfig) -> None:
+    """Everything about ``cfg.demos`` that can be told without training: there is one where the algorithm
+    needs it, it is a valid demo file (shapes against the env it names, no NaN ...), it holds demos of
+    ``cfg.env`` and successful train-split ones. UsageError or DataError with one line."""
+    if not cfg.demos:
+        if needs_demos(cfg):
+            raise UsageError(f"algo {cfg.algo} needs demonstrations: pass --demos FILE.h5")
+        return
+    path = Path(cfg.demos)
+    if not path.is_file():
+        raise UsageError(f"demo file not found: {path}" + (" (it is a folder)" if path.is_dir() else ""))
+    from pear.data.hdf5 import validate
+
+    report = validate(path)
+    if report.errors:
+        raise DataError(f"{path}: {report.errors[0]} ({len(report.errors)} problem(s); see `pear dataset validate`)")
+    demo_env_kwargs(cfg)
+    if needs_demos(cfg) and not report.info.successful_train:
+        raise DataError(f"{path} holds no successful train-split demos")
