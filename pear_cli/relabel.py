@@ -16,7 +16,8 @@ def register(app: typer.Typer) -> None:
 def relabel(
     run: Path = typer.Option(..., "--run", help="Run folder written by `pear train` (hierarchical algorithms)."),
     demos: Path = typer.Option(..., "--demos", help="Demo HDF5 file (train split is relabeled)."),
-    out: Path = typer.Option(..., "--out", "-o", help="Output D_g HDF5 file."),
+    out: Path = typer.Option(..., "--out", "-o", help="Output D_g HDF5 file (never one of the inputs)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing output file."),
     device: str = typer.Option("auto", "--device", help=DEVICE_HELP),
     as_json: bool = typer.Option(False, "--json", help="Print a JSON summary."),
 ) -> None:
@@ -24,7 +25,7 @@ def relabel(
     from pear.learn.device import resolve_device
     from pear.workflows.relabel import relabel_run
 
-    summary = relabel_run(run, demos, out, device=resolve_device(device))
+    summary = relabel_run(run, demos, out, device=resolve_device(device), overwrite=overwrite)
     if as_json:
         print_json(summary)
     else:

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 
+from pear.splits import SPLIT_SIZE
 from pear_cli.common import err_console, offscreen_gl, out_console, print_json
 
 
@@ -15,38 +16,38 @@ def register(app: typer.Typer) -> None:
 
 def report(
     runs: list[Path] = typer.Argument(..., help="Run folders, or folders containing run folders (searched recursively)."),
-    out: Path = typer.Option(Path("results/reports/latest"), "--out", "-o", help="Folder for figures and tables."),
+    out: Path = typer.Option(Path("results/reports/latest"), "--out", "-o", help="Folder for figures and tables "
+                             "(a new one; --overwrite replaces an existing one as a whole)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing --out folder."),
     subgoals: bool = typer.Option(False, "--subgoals", help="Also draw each run's proposed subgoals on a test "
                                   "scene, one panel per policy snapshot (hierarchical runs with 3-d goals; needs "
                                   "OSMesa); a run without snapshots draws its checkpoint."),
-    index: int = typer.Option(0, "--index", help="Test configuration used for --subgoals pictures."),
+    index: int = typer.Option(0, "--index", min=0, max=SPLIT_SIZE - 1,
+                              help="Test configuration used for --subgoals pictures."),
     snapshot_steps: str = typer.Option("", "--snapshot-steps", metavar="S1,S2,...",
                                        help="Env steps of the --subgoals panels, e.g. 10000,30000,50000 (each the "
                                        "first snapshot at or after it); default: start, middle and end of training."),
-    width: int = typer.Option(640, "--width", help="Width of each --subgoals panel in pixels."),
-    height: int = typer.Option(480, "--height", help="Height of each --subgoals panel in pixels (a 40-pixel title "
-                               "row is added)."),
+    width: int = typer.Option(640, "--width", min=1, max=16384, help="Width of each --subgoals panel in pixels."),
+    height: int = typer.Option(480, "--height", min=1, max=16384, help="Height of each --subgoals panel in pixels "
+                               "(a 40-pixel title row is added)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
 ) -> None:
     """Plot test success (mean line, min-max band over seeds) and non-stationarity per env; write
     summary.json / summary.md with final success mean, range and IQM with a 95% bootstrap CI; with
     --subgoals, a picture per run of the subgoals its high level proposes at the start, middle and end of
-    training (paper Fig. 2)."""
+    training (paper Fig. 2). The --out folder appears only when complete."""
     offscreen_gl()
     from pear.errors import UsageError
-    from pear.workflows.report import build_report, find_runs, markdown_table, subgoal_picture
+    from pear.workflows.report import build_report, markdown_table
 
     try:
         steps = [int(s) for s in snapshot_steps.split(",")] if snapshot_steps.strip() else None
     except ValueError:
         raise UsageError(f"--snapshot-steps takes comma-separated env steps, got {snapshot_steps!r}") from None
-    result = build_report(runs, out)
-    if subgoals:
-        result["subgoal_pictures"] = [
-            subgoal_picture(r.path, Path(out) / f"subgoals_{r.env}_{r.algo}_s{r.seed}.png", index=index,
-                            steps=steps, width=width, height=height)
-            for r in find_runs(runs) if (r.path / "checkpoint.pt").exists()]
-        result["figures"] += [p["picture"] for p in result["subgoal_pictures"]]
+    if steps is not None and any(s < 0 for s in steps):
+        raise UsageError(f"--snapshot-steps are env steps (>= 0), got {snapshot_steps!r}")
+    pictures = {"index": index, "steps": steps, "width": width, "height": height} if subgoals else None
+    result = build_report(runs, out, overwrite=overwrite, subgoals=pictures)
     if as_json:
         print_json(result)
         return

@@ -10,7 +10,7 @@ import typer
 from rich.table import Table
 
 from pear.errors import PearError, UsageError
-from pear_cli.common import err_console, out_console, print_json, progress_bar
+from pear_cli.common import err_console, out_console, parse_sets, print_json, progress_bar
 
 
 def register(app: typer.Typer) -> None:
@@ -29,7 +29,7 @@ def sweep(
     algos: str = typer.Option(..., "--algos", help="Comma-separated algorithms, e.g. pear-bc,pear-irl."),
     seeds: str = typer.Option("0", "--seeds", help="Seeds: 0,1,2 or a range 0-4."),
     preset: str = typer.Option("cpu", "--preset", help="Size preset passed to every `pear train`: cpu or paper."),
-    steps: Optional[int] = typer.Option(None, "--steps", help="Env steps per run \\[default: the preset's]."),
+    steps: Optional[int] = typer.Option(None, "--steps", min=1, help="Env steps per run \\[default: the preset's]."),
     demos: Optional[str] = typer.Option(None, "--demos", help="Demo file per env; {env} is replaced, e.g. "
                                         "data/{env}_demos.h5 \\[default: train's default]."),
     sets: Optional[list[str]] = typer.Option(None, "--set", help="Config override key=value for every run "
@@ -38,26 +38,26 @@ def sweep(
     launcher: str = typer.Option("local", "--launcher", help="local (a pool of processes) or ray."),
     ray_address: Optional[str] = typer.Option(None, "--ray-address", help="Ray cluster to use \\[default: RAY_ADDRESS, "
                                               "else a local Ray instance]."),
-    workers: Optional[int] = typer.Option(None, "--workers", "-j", help="Jobs at a time \\[default: CPU count; "
+    workers: Optional[int] = typer.Option(None, "--workers", "-j", min=1, help="Jobs at a time \\[default: CPU count; "
                                           "ray: all at once, as the cluster allows]."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON (no progress bar)."),
 ) -> None:
     """Run every (env, algo, seed) as one `pear train` job with its own run folder under --out.
 
     A finished job leaves `sweep_done.json` in its folder and is skipped next time; an interrupted one
-    is continued with `pear train --resume`. Each job's output goes to `<run>/sweep.log`. Exit code 1
-    if any job failed.
+    is continued with `pear train --resume`. Each job's output goes to `<run>/sweep.log`. The whole grid
+    (envs, algos, every job's resolved config, the demo files) is checked before the first job starts.
+    Exit code 1 if any job failed.
     """
-    from pear.workflows.sweep import parse_seeds, run_local, run_ray, train_jobs
+    from pear.workflows.sweep import check_jobs, parse_seeds, run_local, run_ray, train_jobs
 
     if launcher not in ("local", "ray"):
         raise UsageError(f"--launcher must be local or ray, got {launcher!r}")
-    if workers is not None and workers < 1:
-        raise UsageError(f"--workers must be at least 1, got {workers}")
     if ray_address and launcher != "ray":
         raise UsageError("--ray-address needs --launcher ray")
     jobs = train_jobs(_names(envs, "envs"), _names(algos, "algos"), parse_seeds(seeds), out, preset=preset,
                       steps=steps, demos=demos, sets=sets or ())
+    check_jobs(jobs, parse_sets(sets))
     with progress_bar(disable=as_json) as bar:
         task = bar.add_task(f"sweep {len(jobs)} jobs ({launcher})", total=len(jobs), note="")
         counts: dict[str, int] = {}

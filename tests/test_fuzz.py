@@ -45,8 +45,9 @@ SMALL = {"steps": 40, "eval_every": 20, "eval_episodes": 2, "eval_train_episodes
          "buffer_size": 2000}
 SMALL_SETS = [x for k, v in SMALL.items() for x in ("--set", f"{k}={v}")]
 RECORD = os.environ.get("PEAR_FUZZ_RECORD")
-#: cases run per test, for the summary at the end of the module
+#: cases run per test, and exit codes per command, for the summary at the end of the module
 COUNTS: dict[str, int] = {}
+EXITS: dict[tuple[str, int], int] = {}
 
 
 def case(name: str, fn, *args) -> None:
@@ -106,6 +107,8 @@ def world(tmp_path_factory):
                 subprocess.run(["umount", str(w[key])], capture_output=True)
         counts = ", ".join(f"{k} {v}" for k, v in sorted(COUNTS.items()))
         print(f"\nfuzz cases: {sum(COUNTS.values())} ({counts})")
+        exits = ", ".join(f"{cmd} {code}: {n}" for (cmd, code), n in sorted(EXITS.items()))
+        print(f"exit codes of the commands run: {exits}")
 
 
 def _mount(where: Path, options: str) -> Path | None:
@@ -141,8 +144,26 @@ def digest(*paths: Path) -> dict[str, str]:
     return out
 
 
+def same(a: Path, b: Path) -> bool:
+    return Path(a).absolute() == Path(b).absolute()
+
+
 def scratch(w) -> Path:
     return Path(tempfile.mkdtemp(dir=w["root"], prefix="case-"))
+
+
+def case_world(w) -> dict:
+    """The world's files copied into a fresh folder: a case writes over its own copies only, so that one
+    case (an --overwrite into a folder, a train into a run) never changes what the next one starts from."""
+    fresh = scratch(w)
+    c = dict(w, fresh=fresh)
+    for key in ("demos", "maze", "file"):
+        c[key] = fresh / w[key].name
+        shutil.copy2(w[key], c[key])
+    for key in ("run", "dir"):
+        c[key] = fresh / w[key].name
+        shutil.copytree(w[key], c[key])
+    return c
 
 
 def call(argv: list, capsys) -> tuple[int, str]:
@@ -151,6 +172,8 @@ def call(argv: list, capsys) -> tuple[int, str]:
     capsys.readouterr()
     code = run(argv)  # an unexpected exception propagates: hypothesis reports it with the argv
     cap = capsys.readouterr()
+    name = " ".join(argv[:2]) if argv[0] in ("dataset", "bench") else argv[0]
+    EXITS[(name, code)] = EXITS.get((name, code), 0) + 1
     assert code in CODES, f"exit {code} for {argv}: {cap.err[-2000:]}"
     if code != 0:
         lines = cap.err.strip().splitlines()
@@ -229,29 +252,31 @@ def check_output(argv: list[str], out: Path | None) -> None:
 
 
 # ------------------------------------------------------------------------------ the options of each command
+COMMANDS = ("train", "collect", "render", "eval", "relabel", "report", "bench_update", "bench_env", "convert", "info",
+            "sweep")
+
+
 @st.composite
-def command(draw, w):
-    """A subcommand and its options, each valid or not; returns (argv, output path or None, inputs)."""
-    fresh = scratch(w)
-    inputs = [w["demos"], w["run"], w["maze"], w["dir"], w["file"]]
-    which = draw(st.sampled_from(["train", "collect", "render", "eval", "relabel", "report", "bench_update",
-                                  "bench_env", "convert", "info", "sweep"]))
+def command(draw, world, which: str):
+    """Subcommand ``which`` and its options, each valid or not; returns (argv, output path or None, the
+    inputs it reads). Every path is in a fresh copy of the world (:func:`case_world`)."""
+    w = case_world(world)
+    fresh = w["fresh"]
     if which == "train":
         out = draw(path_kind(w, fresh, "", {"run": w["run"], "demos": w["demos"]}))
-        keys = sorted(FIELDS)
+        demos = draw(st.sampled_from([w["demos"], w["demos"], w["maze"], w["dir"], fresh / "none.h5"]))
         argv = ["train", "--algo", draw(st.sampled_from(["pear-bc", "pear-irl", "flat", "hier", "nope", ""])),
                 "--env", draw(st.sampled_from([ENV, ENV, "nope", "tests:Nothing", "pick"])), "--json",
-                "--demos", draw(st.sampled_from([w["demos"], w["demos"], w["maze"], w["dir"], fresh / "none.h5"])),
-                "--out", out, *SMALL_SETS]
+                "--demos", demos, "--out", out, *SMALL_SETS]
         argv += options(draw, {"--steps": CHEAP, "--seed": NUMBERS, "--resume": None, "--preset": st.sampled_from(
-            ["cpu", "paper", "x"]), "--set": st.lists(set_item(keys), min_size=1, max_size=3),
+            ["cpu", "paper", "x"]), "--set": st.lists(set_item(sorted(FIELDS)), min_size=1, max_size=3),
             "--device": st.sampled_from(["cpu", "auto", "cuda", "tpu", ""])})
         if "paper" in argv:  # the paper's network sizes: valid, but slow; the small sizes stay in force
             argv += SMALL_SETS
-        return argv, out, [p for p in inputs if p != out]
+        return argv, out, [demos]
     if which == "collect":
         env = draw(st.sampled_from(["maze", "pick", "rope", "nope", ""]))
-        out = draw(path_kind(w, fresh, ".h5", {"demos": w["demos"]}))
+        out = draw(path_kind(w, fresh, ".h5", {"demos": w["demos"], "maze": w["maze"]}))
         argv = ["collect", "--env", env, "--out", out, "--json", "--max-attempts",
                 draw(st.sampled_from(["1", "1", "2", "0", "-1", "x"]))]
         argv += options(draw, {"--episodes": st.sampled_from(["1", "1", "2", "0", "-5", "101", "200", "x", ""]),
@@ -263,7 +288,7 @@ def command(draw, w):
                                "--format": st.sampled_from(["hdf5", "minari", "lerobot", "csv", ""])})
         if "--episodes" not in argv:
             argv += ["--episodes", "1"]
-        return argv, out, [p for p in inputs if p != out]
+        return argv, out, []
     if which == "render":
         out = draw(path_kind(w, fresh, ".png"))
         argv = ["render", "--env", draw(st.sampled_from(["pick", "maze", "nope"])), "--out", out,
@@ -271,27 +296,28 @@ def command(draw, w):
                 "--height", draw(st.sampled_from(["24", "16", "0", "-3", "100000"]))]
         argv += options(draw, {"--index": NUMBERS, "--split": st.sampled_from(["train", "test", "x"]),
                                "--overwrite": None})
-        return argv, out, inputs
+        return argv, out, []
     if which == "eval":
-        argv = ["eval", "--run", draw(st.sampled_from([w["run"], w["run"], w["dir"], w["file"], fresh])), "--json",
-                "--device", "cpu", "--episodes", draw(st.sampled_from(["2", "1", "0", "-1", "101", "x", "nan"]))]
+        run_dir = draw(st.sampled_from([w["run"], w["run"], w["dir"], w["file"], fresh]))
+        argv = ["eval", "--run", run_dir, "--json", "--device", "cpu",
+                "--episodes", draw(st.sampled_from(["2", "1", "0", "-1", "101", "x", "nan"]))]
         argv += options(draw, {"--split": st.sampled_from(["test", "valid", "train", "x", ""])})
-        return argv, None, inputs
+        return argv, None, [run_dir]
     if which == "relabel":
         out = draw(path_kind(w, fresh, ".h5", {"demos": w["demos"], "checkpoint": w["run"] / "checkpoint.pt",
                                                "config": w["run"] / "config.json", "maze": w["maze"]}))
-        argv = ["relabel", "--run", draw(st.sampled_from([w["run"], w["run"], w["dir"], fresh])),
-                "--demos", draw(st.sampled_from([w["demos"], w["demos"], w["maze"], w["dir"], fresh / "x.h5"])),
-                "--out", out, "--device", "cpu"]
+        run_dir = draw(st.sampled_from([w["run"], w["run"], w["dir"], fresh]))
+        demos = draw(st.sampled_from([w["demos"], w["demos"], w["maze"], w["dir"], fresh / "x.h5"]))
+        argv = ["relabel", "--run", run_dir, "--demos", demos, "--out", out, "--device", "cpu"]
         argv += options(draw, {"--overwrite": None, "--json": None})
-        return argv, out, [p for p in inputs if p != out]
+        return argv, out, [run_dir, demos]
     if which == "report":
-        out = draw(path_kind(w, fresh, "", {"run": w["run"], "root": w["root"]}))
-        argv = ["report", draw(st.sampled_from([w["run"], w["run"], w["dir"], fresh / "none"])), "--out", out,
-                "--json"]
+        out = draw(path_kind(w, fresh, "", {"run": w["run"], "root": fresh}))
+        src = draw(st.sampled_from([w["run"], w["run"], w["dir"], fresh / "none"]))
+        argv = ["report", src, "--out", out, "--json"]
         argv += options(draw, {"--index": NUMBERS, "--snapshot-steps": st.sampled_from(["", "0", "-5", "x", "1,2"]),
                                "--width": NUMBERS, "--height": NUMBERS, "--overwrite": None})
-        return argv, out, inputs
+        return argv, out, [src]
     if which == "bench_update":
         argv = ["bench", "update", "--repeats", draw(st.sampled_from(["1", "0", "-1"])), "--json"]
         argv += options(draw, {"--updates": st.sampled_from(["1", "2", "0", "-4", "x"]),
@@ -299,12 +325,12 @@ def command(draw, w):
                                "--hidden": st.sampled_from(["8", "8,8", "0", "-1,2", "", "x"]),
                                "--obs-dim": st.sampled_from(["4", "0", "-2"]), "--act-dim": st.sampled_from(["2", "0"]),
                                "--threads": st.sampled_from(["1", "0", "-1"]), "--no-bf16": None})
-        return argv, None, inputs
+        return argv, None, []
     if which == "bench_env":
         argv = ["bench", "env", "--env", draw(st.sampled_from(["maze", "nope"])), "--json", "--no-reference",
                 "--steps", draw(st.sampled_from(["5", "0", "-1", "x"])),
                 "--repeats", draw(st.sampled_from(["1", "0", "-2"]))]
-        return argv, None, inputs
+        return argv, None, []
     if which == "convert":
         to = draw(st.sampled_from(["minari", "hdf5", "lerobot", "csv"]))
         src = draw(st.sampled_from([w["maze"], w["maze"], w["demos"], w["dir"], fresh / "none.h5"]))
@@ -312,12 +338,12 @@ def command(draw, w):
         argv = ["dataset", "convert", src, "--to", to, "--out", out, "--json"]
         argv += options(draw, {"--id": st.sampled_from(["pear/maze/fuzz-v0", "bad id!!", "", "a/b", "x-v0", "../x-v0"])
                                | TEXT, "--overwrite": None})
-        return argv, None, [p for p in inputs if p != src]
+        return argv, out, [src]
     if which == "info":
-        argv = ["dataset", draw(st.sampled_from(["info", "validate"])),
-                draw(st.sampled_from([w["demos"], w["maze"], w["dir"], w["file"], fresh / "x.h5"]))]
+        src = draw(st.sampled_from([w["demos"], w["maze"], w["dir"], w["file"], fresh / "x.h5"]))
+        argv = ["dataset", draw(st.sampled_from(["info", "validate"])), src]
         argv += options(draw, {"--json": None})
-        return argv, None, inputs
+        return argv, None, [src]
     # sweep: at least one entry of the grid is bad, so nothing may train
     good_envs, good_algos = [ENV], ["pear-bc"]
     envs = draw(st.lists(st.sampled_from(["nope", "pick", ENV, ""]), min_size=1, max_size=2))
@@ -328,13 +354,14 @@ def command(draw, w):
         envs = ["nope"]
     argv = ["sweep", "--envs", ",".join(envs), "--algos", ",".join(algos), "--seeds", seeds, "--out", fresh / "sw",
             "--demos", w["demos"], "--json", "--workers", "1", *SMALL_SETS, *bad_set]
-    return argv, None, inputs
+    return argv, None, [w["demos"]]
 
 
-@fuzz(60)
+@pytest.mark.parametrize("which", COMMANDS)
+@fuzz(8)
 @given(data=st.data())
-def test_options_of_every_command(world, capsys, data):
-    argv, out, inputs = data.draw(command(world))
+def test_options_of_every_command(world, capsys, which, data):
+    argv, out, inputs = data.draw(command(world, which))
     case("options", options_case, argv, out, inputs, capsys)
 
 
@@ -390,7 +417,7 @@ def apply_damage(path: Path, ops: list) -> None:
             path.write_bytes(data[: int(len(data) * op[1])])
         elif kind == "flip":
             data = bytearray(path.read_bytes())
-            for frac, bit in op[1]:
+            for frac, bit in op[1] if data else []:
                 data[int(len(data) * frac)] ^= 1 << bit
             path.write_bytes(bytes(data))
         elif kind == "foreign":
@@ -458,25 +485,29 @@ def _edit_h5(path: Path, op: tuple) -> None:
                 f.copy(f["data"][demos[0]], f["data"], name=name)
 
 
-@fuzz(60)
+DEMO_COMMANDS = ("validate", "info", "train", "relabel", "convert", "collect")
+
+
+@pytest.mark.parametrize("which", DEMO_COMMANDS)
+@fuzz(10)
 @given(data=st.data())
-def test_damaged_demo_files(world, capsys, data):
+def test_damaged_demo_files(world, capsys, which, data):
     w = world
     fresh = scratch(w)
-    maze = data.draw(st.booleans())
+    maze = which == "collect" or data.draw(st.booleans())
     path = fresh / ("maze.h5" if maze else "pm.h5")
     shutil.copy2(w["maze"] if maze else w["demos"], path)
     ops = data.draw(damage())
     apply_damage(path, ops)
-    commands = [["dataset", "validate", path], ["dataset", "info", path, "--json"],
-                ["train", "--algo", data.draw(st.sampled_from(["pear-bc", "pear-irl"])), "--env",
-                 "maze" if maze else ENV, "--demos", path, "--out", fresh / "run", "--json", *SMALL_SETS],
-                ["relabel", "--run", w["run"], "--demos", path, "--out", fresh / "dg.h5", "--device", "cpu"],
-                ["dataset", "convert", path, "--to", "minari", "--out", fresh / "minari", "--id", "pear/x/fuzz-v0"]]
-    if maze:
-        commands.append(["collect", "--env", "maze", "--episodes", "3", "--max-attempts", "3", "--resume", "--out",
-                         path, "--json"])
-    argv = data.draw(st.sampled_from(commands))
+    commands = {"validate": ["dataset", "validate", path], "info": ["dataset", "info", path, "--json"],
+                "train": ["train", "--algo", data.draw(st.sampled_from(["pear-bc", "pear-irl"])), "--env",
+                          "maze" if maze else ENV, "--demos", path, "--out", fresh / "run", "--json", *SMALL_SETS],
+                "relabel": ["relabel", "--run", w["run"], "--demos", path, "--out", fresh / "dg.h5", "--device", "cpu"],
+                "convert": ["dataset", "convert", path, "--to", "minari", "--out", fresh / "minari", "--id",
+                            "pear/x/fuzz-v0"],
+                "collect": ["collect", "--env", "maze", "--episodes", "3", "--max-attempts", "3", "--resume", "--out",
+                            path, "--json"]}
+    argv = commands[which]
     case("demo files", demo_case, w, argv, path, ops, maze, fresh, capsys)
 
 
@@ -514,7 +545,8 @@ def apply_run_damage(run_dir: Path, target: str, kind: str, frac: float, pick: i
         path.write_bytes(data[: int(len(data) * frac)])
     elif kind == "flip":
         data = bytearray(path.read_bytes())
-        data[int(len(data) * frac)] ^= 1 << (pick % 8)
+        if data:
+            data[int(len(data) * frac)] ^= 1 << (pick % 8)
         path.write_bytes(bytes(data))
     elif kind == "binary":
         path.write_bytes(bytes((i * 37 + pick) % 256 for i in range(512)))
@@ -544,22 +576,22 @@ def apply_run_damage(run_dir: Path, target: str, kind: str, frac: float, pick: i
         path.write_text(odd)
 
 
-@fuzz(45)
+@pytest.mark.parametrize("which", ("eval", "relabel", "report", "train"))
+@fuzz(12)
 @given(data=st.data())
-def test_damaged_run_folders(world, capsys, data):
+def test_damaged_run_folders(world, capsys, which, data):
     w = world
     fresh = scratch(w)
     run_dir = fresh / "run"
     shutil.copytree(w["run"], run_dir)
     damage_ = data.draw(run_damage())
     apply_run_damage(run_dir, *damage_)
-    argv = data.draw(st.sampled_from([
-        ["eval", "--run", run_dir, "--episodes", "2", "--json", "--device", "cpu"],
-        ["relabel", "--run", run_dir, "--demos", w["demos"], "--out", fresh / "dg.h5", "--device", "cpu"],
-        ["report", run_dir, "--out", fresh / "report", "--json"],
-        ["train", "--algo", "pear-bc", "--env", ENV, "--demos", w["demos"], "--out", run_dir, "--json", "--resume",
-         *SMALL_SETS],
-    ]))
+    argv = {"eval": ["eval", "--run", run_dir, "--episodes", "2", "--json", "--device", "cpu"],
+            "relabel": ["relabel", "--run", run_dir, "--demos", w["demos"], "--out", fresh / "dg.h5", "--device",
+                        "cpu"],
+            "report": ["report", run_dir, "--out", fresh / "report", "--json"],
+            "train": ["train", "--algo", "pear-bc", "--env", ENV, "--demos", w["demos"], "--out", run_dir, "--json",
+                      "--resume", *SMALL_SETS]}[which]
     case("run folders", run_case, w, argv, run_dir, damage_, fresh, capsys)
 
 

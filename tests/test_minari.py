@@ -54,11 +54,16 @@ def test_export_loads_with_minari_and_keeps_every_step(demos, tmp_path, monkeypa
     env.close()
 
 
-def test_existing_dataset_needs_overwrite(demos, tmp_path, capsys):
+def test_existing_dataset_needs_overwrite(demos, tmp_path, capsys, monkeypatch):
     root = tmp_path / "datasets"
     args = ["dataset", "convert", str(demos), "--to", "minari", "--out", str(root), "--id", "pear/pick/x-v1"]
     assert run(args) == 0
     assert run(args) == 2
     assert "exists" in capsys.readouterr().err
     assert run(args + ["--overwrite"]) == 0
-    assert sorted(p.name for p in (root / "pear" / "pick").iterdir()) == ["namespace_metadata.json", "x-v1"]
+    shown = sorted(p.name for p in (root / "pear" / "pick").iterdir() if not p.name.startswith("."))
+    assert shown == ["namespace_metadata.json", "x-v1"]  # beside them only the hidden lock file of x-v1
+    assert [p.name for p in (root / "pear" / "pick").iterdir() if p.name.startswith(".")] == [".x-v1.lock"]
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(root))
+    import minari
+    assert "pear/pick/x-v1" in minari.list_local_datasets()

@@ -148,7 +148,8 @@ def test_subgoal_picture_over_training_from_snapshots(tmp_path):
 
     for p in (run_dir / "snapshots").iterdir():  # an old run: only the checkpoint
         p.unlink()
-    proc = subprocess.run(report, check=True, capture_output=True, text=True, env=env)
+    assert subprocess.run(report, capture_output=True, env=env).returncode == 2  # the report exists
+    proc = subprocess.run(report + ["--overwrite"], check=True, capture_output=True, text=True, env=env)
     (pic,) = json.loads(proc.stdout)["subgoal_pictures"]
     assert [(p["env_steps"], p["source"]) for p in pic["panels"]] == [(steps[-1], "checkpoint")]
     assert matplotlib.image.imread(pic["picture"]).shape[:2] == (160, 160)

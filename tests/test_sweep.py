@@ -5,7 +5,6 @@ The job runner is checked on tiny generic commands; the grid (2 envs x 2 algos x
 same grid in test_sweep_ray.py.
 """
 
-import fcntl
 import json
 import os
 import signal
@@ -15,6 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
+from filelock import FileLock
 
 from pear.workflows.collect import collect
 from pear.errors import UsageError
@@ -57,8 +57,19 @@ def test_a_failed_job_is_retried_with_its_resume_arguments(tmp_path):
 def test_a_job_locked_by_another_process_is_busy(tmp_path):
     job = _job(tmp_path, "pass")
     Path(job.run_dir).mkdir()
-    with open(Path(job.run_dir) / LOCK, "w") as f:
-        fcntl.flock(f, fcntl.LOCK_EX)
+    with FileLock(Path(job.run_dir) / LOCK):
+        assert run_job(job).status == "busy"
+    assert run_job(job).status == "ran"
+
+
+def test_a_job_whose_trainer_still_runs_is_busy(tmp_path):
+    """The orphan of a killed sweep holds its run folder's own lock (pear.outputs, as `pear train` does):
+    the next sweep does not start a second trainer into the same folder."""
+    from pear.outputs import OutputLock
+
+    job = _job(tmp_path, "pass")
+    Path(job.run_dir).mkdir()
+    with OutputLock(job.run_dir):
         assert run_job(job).status == "busy"
     assert run_job(job).status == "ran"
 
@@ -110,8 +121,8 @@ def assert_grid_done(out, summary):
         run = Path(r["run_dir"])
         assert (run / MARKER).exists() and (run / "metrics.jsonl").exists() and (run / "config.json").exists()
         assert r["metrics"].get("final") is True and r["metrics"]["env_steps"] >= 50
-    assert sorted(p.name for p in Path(out).iterdir()) == sorted(
-        f"{a}-{e}-s{s}" for e in ENVS for a in ALGOS for s in SEEDS)
+    assert sorted(p.name for p in Path(out).iterdir() if not p.name.startswith(".")) == sorted(
+        f"{a}-{e}-s{s}" for e in ENVS for a in ALGOS for s in SEEDS)  # beside them: the run folders' locks
 
 
 def _mtimes(out):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import re
 from pathlib import Path
 from typing import Callable
 
@@ -25,6 +26,23 @@ def default_export_out(src: Path, fmt: str) -> Path:
     return Path(str(src).rstrip("/") + ".h5")
 
 
+#: a dataset id of each format: Minari's ``(namespace/)name-vN``, LeRobot's (Hugging Face) ``owner/name``
+_ID_FORMS = {
+    "minari": (re.compile(r"(?:[A-Za-z0-9_][A-Za-z0-9_-]*/)*[A-Za-z0-9_][A-Za-z0-9_-]*-v[0-9]+"),
+               "(namespace/)name-vN, e.g. pear/pick/expert-v0: letters, digits, _ and -"),
+    "lerobot": (re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*/[A-Za-z0-9_][A-Za-z0-9_.-]*"),
+                "owner/name, e.g. pear/pick: letters, digits, _, - and ."),
+}
+
+
+def check_dataset_id(dataset_id: str, fmt: str) -> str:
+    """UsageError unless ``dataset_id`` is an id of format ``fmt`` (``minari`` or ``lerobot``)."""
+    pattern, form = _ID_FORMS[fmt]
+    if not isinstance(dataset_id, str) or not pattern.fullmatch(dataset_id) or len(dataset_id) > 200:
+        raise UsageError(f"--id {dataset_id!r} is not a {fmt} dataset id: {form}")
+    return dataset_id
+
+
 def check_export_ready(fmt: str) -> None:
     """Fail before any long work if the library a format needs is missing."""
     if fmt == "lerobot":
@@ -39,6 +57,8 @@ def export(src: Path, fmt: str, out: Path | None = None, *, overwrite: bool = Fa
     """Convert between the HDF5 demo format and LeRobot / Minari (``fmt`` lerobot, minari, or hdf5 to read a
     LeRobot dataset back); returns the converter's summary. ``progress(done, total)`` after each episode."""
     out = out or default_export_out(src, fmt)
+    if dataset_id is not None:
+        check_dataset_id(dataset_id, "minari" if fmt == "minari" else "lerobot")
     if fmt == "lerobot":
         from pear.data.lerobot import export_lerobot
         return export_lerobot(src, out, repo_id=dataset_id, overwrite=overwrite, progress=progress)

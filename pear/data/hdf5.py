@@ -152,21 +152,23 @@ class DemoWriter:
     ``resume`` continues an existing file (which must pass :func:`validate`), ``overwrite`` replaces one
     (built under a temporary name, renamed into place on :meth:`close`); ``atomic`` builds even a new file
     that way (imports: an interrupted one leaves nothing at the target). The file's lock is held from
-    here to :meth:`close` / :meth:`abort` (a second writer: :class:`~pear.errors.Busy`)."""
+    here to :meth:`close` / :meth:`abort` (a second writer: :class:`~pear.errors.Busy`); ``lock=False`` for
+    a temporary path whose caller holds the lock of the target it will rename it to."""
 
     def __init__(self, path: str | os.PathLike, env_args: dict[str, Any], *, resume: bool = False,
-                 overwrite: bool = False, atomic: bool = False) -> None:
+                 overwrite: bool = False, atomic: bool = False, lock: bool = True) -> None:
         self.path = Path(path)
         exists = self.path.exists()
         if exists and self.path.is_dir():
             raise SystemRefused(f"{self.path} is a folder; a demo file is meant")
         if exists and not (resume or overwrite):
             raise UsageError(f"{self.path} exists; pass --resume to continue it or --overwrite to replace it")
-        self._lock: OutputLock | None = OutputLock(self.path).acquire()
+        self._lock: OutputLock | None = OutputLock(self.path).acquire() if lock else None
         self.f: h5py.File | None = None
         self.write_path = self.path
         try:
-            remove_stale(self.path)
+            if lock:
+                remove_stale(self.path)
             if self.path.exists() and resume:
                 self._open_for_resume(env_args)
             else:
@@ -430,7 +432,10 @@ def _scan(path: str | os.PathLike, keep: bool) -> tuple[ValidationReport, list[E
 
 def env_shapes(env_args: dict[str, Any]) -> tuple[dict[str, tuple[int, ...]] | None, str | None]:
     """(the per-step shapes of the env a file names, None) where that env is installed here; else (None, why)."""
-    import pear.envs
+    try:
+        import pear.envs
+    except ImportError:
+        return None, "pear.envs cannot be imported here: shapes are not checked against the env"
 
     name = env_args.get("env_name") or env_args.get("env_id") or ""
     if not isinstance(name, str) or not name or ":" in name:
@@ -439,7 +444,10 @@ def env_shapes(env_args: dict[str, Any]) -> tuple[dict[str, tuple[int, ...]] | N
         entry = pear.envs.resolve(name)
     except UsageError:
         return None, f"env {name!r} is not installed here: shapes are not checked against it"
-    return pear.envs.facts(entry.name, env_args.get("env_kwargs") or {}), None
+    try:
+        return pear.envs.facts(entry.name, env_args.get("env_kwargs") or {}), None
+    except ImportError:  # an interpreter without the simulator (LeRobot's venv)
+        return None, f"env {name!r} cannot be made here (no simulator): shapes are not checked against it"
 
 
 #: the env fact each demo array's trailing shape must equal

@@ -28,9 +28,12 @@ to policies regardless. ``meta/pear.json`` adds what frames cannot hold: ``env_a
 split, configuration index, seed, success and final ``next_obs`` row. fps is the environment's control
 rate (1 / (MuJoCo timestep x n_substeps)); the task string is the environment's ``task`` sentence.
 
-The dataset is built in a hidden temporary folder beside the target, opened once with the loader, and
-renamed into place only then, so an interrupted export leaves nothing at the target (LeRobot's writer
-loses everything before ``finalize()``). The worker also stops when the process that started it dies.
+Outputs follow pear.outputs, on the main side: the target is refused if it exists (unless ``overwrite``) or
+is the source, its lock is held while the worker runs, and the worker writes at a hidden temporary path
+beside the target (with the main process's pid), which the main side renames into place once the worker
+has finished (the worker opens a LeRobot dataset once with the loader before that), so an interrupted
+export leaves nothing at the target (LeRobot's writer loses everything before ``finalize()``). The worker
+stops when the process that started it dies; the temporary of a killed export is removed by the next one.
 """
 
 from __future__ import annotations
@@ -40,7 +43,6 @@ import contextlib
 import importlib.util
 import json
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -49,7 +51,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from pear.errors import DataError, Interrupted, PearError, UsageError
+from pear.errors import DataError, Interrupted, PearError, SystemRefused, UsageError
 
 VENV = ".venv-lerobot"
 PEAR_META = "pear.json"
@@ -95,40 +97,49 @@ def env_facts(env_args: dict[str, Any]) -> tuple[float, str]:
 def export_lerobot(src: str | os.PathLike, out: str | os.PathLike, *, repo_id: str | None = None,
                    overwrite: bool = False, progress: Progress | None = None) -> dict[str, Any]:
     """Write the committed demos of ``src`` (HDF5) as a LeRobot v3.0 dataset folder ``out``."""
+    from pear.data.formats import check_dataset_id
     from pear.data.hdf5 import read_env_args, validate
+    from pear.outputs import atomic_output, check_output
 
     src, out = Path(src), Path(out)
     report = validate(src)
     if report.errors:
         raise DataError(f"{src}: {report.errors[0]}")
-    _check_target(out, overwrite)
+    if report.info.episodes == 0:
+        raise DataError(f"{src} holds no committed demos")
+    check_output(out, overwrite=overwrite, inputs=[src], kind="dir")
     env_args = read_env_args(src)
-    rate, task = env_facts(env_args)
     repo_id = repo_id or f"pear/{env_args.get('env_name', out.name)}"
-    argv = ["write", str(src.resolve()), str(out.resolve()), "--repo-id", repo_id, "--fps", repr(rate),
-            "--task", task] + (["--overwrite"] if overwrite else [])
-    return _run_worker(argv, progress)
+    check_dataset_id(repo_id, "lerobot")
+    python = lerobot_python()
+    rate, task = env_facts(env_args)
+    with atomic_output(out, overwrite=overwrite, inputs=[src], kind="dir") as tmp:
+        argv = ["write", str(src.resolve()), str(tmp.resolve()), "--repo-id", repo_id, "--fps", repr(rate),
+                "--task", task]
+        result = _run_worker(python, argv, progress)
+    return result | {"out": str(out)}
 
 
 def import_lerobot(src: str | os.PathLike, out: str | os.PathLike, *, repo_id: str | None = None,
                    overwrite: bool = False, progress: Progress | None = None) -> dict[str, Any]:
     """Read a LeRobot dataset folder ``src`` with LeRobot's loader and write it as a PEAR demo file."""
+    from pear.data.formats import check_dataset_id
+    from pear.outputs import atomic_output, check_output
+
     src, out = Path(src), Path(out)
-    if not (src / "meta" / "info.json").exists():
+    if not (src / "meta" / "info.json").is_file():
         raise UsageError(f"{src} is not a LeRobot dataset folder (no meta/info.json)")
-    _check_target(out, overwrite)
-    argv = ["read", str(src.resolve()), str(out.resolve()), "--repo-id", repo_id or f"local/{src.name}"]
-    return _run_worker(argv + (["--overwrite"] if overwrite else []), progress)
-
-
-def _check_target(out: Path, overwrite: bool) -> None:
-    if out.exists() and not overwrite:
-        raise UsageError(f"{out} exists; pass --overwrite to replace it")
-
-
-def _run_worker(argv: list[str], progress: Progress | None) -> dict[str, Any]:
-    """Run the worker in LeRobot's interpreter; its stdout is JSON lines (progress, then the result)."""
+    check_output(out, overwrite=overwrite, inputs=[src])
+    repo_id = repo_id or f"local/{src.name}"
+    check_dataset_id(repo_id, "lerobot")
     python = lerobot_python()
+    with atomic_output(out, overwrite=overwrite, inputs=[src]) as tmp:
+        result = _run_worker(python, ["read", str(src.resolve()), str(tmp.resolve()), "--repo-id", repo_id], progress)
+    return result | {"out": str(out)}
+
+
+def _run_worker(python: str, argv: list[str], progress: Progress | None) -> dict[str, Any]:
+    """Run the worker in LeRobot's interpreter; its stdout is JSON lines (progress, then the result)."""
     cmd = [python, "-m", "pear.data.lerobot", *argv, "--parent", str(os.getpid())]
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "PYTHONNOUSERSITE": "1"}
     with tempfile.TemporaryFile() as errlog:
@@ -151,7 +162,8 @@ def _run_worker(argv: list[str], progress: Progress | None) -> dict[str, Any]:
             lines = errlog.read().decode(errors="replace").strip().splitlines()
             errors = [ln[len("error: "):] for ln in lines if ln.startswith("error: ")]
             message = errors[-1] if errors else (lines[-1] if lines else f"exit code {rc}")
-            cls = {UsageError.exit_code: UsageError, DataError.exit_code: DataError}.get(rc, PearError)
+            cls = {UsageError.exit_code: UsageError, DataError.exit_code: DataError,
+                   SystemRefused.exit_code: SystemRefused}.get(rc, PearError)
             raise cls(f"LeRobot worker ({python}): {message}")
     return result
 
@@ -178,27 +190,6 @@ def _emit(obj: dict[str, Any]) -> None:
 def _check_parent(parent: int) -> None:
     if parent and os.getppid() != parent:
         raise _Orphaned()
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def _remove_stale(out: Path) -> None:
-    """Delete temporary folders of earlier exports to ``out`` whose worker is dead (killed -9)."""
-    for tmp in out.parent.glob(f".{out.name}.*.partial"):
-        try:
-            pid = int((tmp / "owner.pid").read_text())
-        except (OSError, ValueError):
-            pid = 0
-        if not pid or not _pid_alive(pid):
-            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _features(ep: Any) -> dict[str, dict[str, Any]]:
@@ -232,7 +223,9 @@ def _frames(ep: Any, task: str):
         yield frame
 
 
-def _write(src: Path, out: Path, repo_id: str, fps: float, task: str, overwrite: bool, parent: int) -> dict:
+def _write(src: Path, out: Path, repo_id: str, fps: float, task: str, parent: int) -> dict:
+    """Build the LeRobot dataset at ``out``, a temporary path the calling process chose and renames into
+    place (it holds the target's lock)."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     from pear.data.hdf5 import OBS_KEYS, iter_demos, read_env_args, validate
@@ -243,21 +236,16 @@ def _write(src: Path, out: Path, repo_id: str, fps: float, task: str, overwrite:
     total = report.info.episodes
     if total == 0:
         raise DataError(f"{src} holds no committed demos")
-    if out.exists() and not overwrite:
-        raise UsageError(f"{out} exists; pass --overwrite to replace it")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    _remove_stale(out)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    if out.exists():
+        raise UsageError(f"{out} exists (the worker writes a new temporary folder)")
     ds = None
     try:
-        (tmp / "owner.pid").write_text(str(os.getpid()))
-        root = tmp / "dataset"
         fps_value: float | int = int(round(fps)) if abs(fps - round(fps)) < 1e-9 else fps
         episodes_meta = []
         for i, ep in enumerate(iter_demos(src)):
             _check_parent(parent)
             if ds is None:
-                ds = LeRobotDataset.create(repo_id=repo_id, fps=fps_value, features=_features(ep), root=root,
+                ds = LeRobotDataset.create(repo_id=repo_id, fps=fps_value, features=_features(ep), root=out,
                                            use_videos=False)
             for frame in _frames(ep, task):
                 ds.add_frame(frame)
@@ -269,20 +257,16 @@ def _write(src: Path, out: Path, repo_id: str, fps: float, task: str, overwrite:
         ds.finalize()
         meta = {"pear_lerobot_version": 1, "source": src.name, "env_args": read_env_args(src), "task": task,
                 "control_rate_hz": fps, "episodes": episodes_meta}
-        (root / "meta" / PEAR_META).write_text(json.dumps(meta))
-        check = LeRobotDataset(repo_id, root=root, video_backend="pyav")  # the loader must accept it
+        (out / "meta" / PEAR_META).write_text(json.dumps(meta))
+        check = LeRobotDataset(repo_id, root=out, video_backend="pyav")  # the loader must accept it
         if check.num_episodes != total or check.num_frames != report.info.steps:
             raise DataError(f"LeRobot reads back {check.num_episodes} episodes / {check.num_frames} frames, "
                             f"expected {total} / {report.info.steps}")
         _check_parent(parent)
-        if out.exists():  # --overwrite: the old dataset moves into the temporary folder, deleted below
-            os.rename(out, tmp / "previous")
-        os.rename(root, out)
     finally:
         if ds is not None:  # else LeRobot's writer finalizes itself at exit, into the deleted folder
             with contextlib.suppress(Exception):
                 ds.finalize()
-        shutil.rmtree(tmp, ignore_errors=True)
     return {"out": str(out), "repo_id": repo_id, "episodes": total, "frames": report.info.steps, "fps": fps_value,
             "task": task}
 
@@ -300,7 +284,9 @@ def _columns(ds: Any) -> dict[str, np.ndarray]:
     return cols
 
 
-def _read(src: Path, out: Path, repo_id: str, overwrite: bool, parent: int) -> dict:
+def _read(src: Path, out: Path, repo_id: str, parent: int) -> dict:
+    """Write the LeRobot dataset ``src`` as a demo file at ``out``, a temporary path the calling process
+    chose and renames into place (it holds the target's lock)."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     from pear.data.hdf5 import DemoWriter, Episode
@@ -332,32 +318,24 @@ def _read(src: Path, out: Path, repo_id: str, overwrite: bool, parent: int) -> d
     rewards = col("next.reward", np.float64, 1)[:, 0]
     successes = col("next.success", np.uint8, 1)[:, 0]
     dones = col("next.done", np.uint8, 1)[:, 0]
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.partial")
-    try:
-        with DemoWriter(tmp, env_args, overwrite=True) as writer:
-            for i, (a, b) in enumerate(zip(starts, ends)):
-                _check_parent(parent)
-                m = ep_meta[i] if i < len(ep_meta) else {}
-                obs = {"observation": state[a:b], "achieved_goal": achieved[a:b], "desired_goal": goal[a:b]}
-                final = m.get("final_next_obs") or {k: v[-1] for k, v in obs.items()}
-                nxt = {k: np.concatenate([v[1:], np.asarray(final[k], dtype=np.float64).reshape(1, -1)])
-                       for k, v in obs.items()}
-                ep_dones = dones[a:b].copy()
-                ep_dones[-1] = 1
-                writer.append(Episode(
-                    obs=obs, next_obs=nxt, actions=actions[a:b], rewards=rewards[a:b], dones=ep_dones,
-                    successes=successes[a:b], states=sim[a:b], success=bool(m.get("success", successes[b - 1])),
-                    split=m.get("split", "train"), config_index=int(m.get("config_index", i)),
-                    seed=int(m.get("seed", 0)), unstable=bool(m.get("unstable", False))))
-                _emit({"done": i + 1, "total": len(starts)})
-            writer.mark_complete()
-        _check_parent(parent)
-        if out.exists() and not overwrite:
-            raise UsageError(f"{out} exists; pass --overwrite to replace it")
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
+    with DemoWriter(out, env_args, lock=False) as writer:
+        for i, (a, b) in enumerate(zip(starts, ends)):
+            _check_parent(parent)
+            m = ep_meta[i] if i < len(ep_meta) else {}
+            obs = {"observation": state[a:b], "achieved_goal": achieved[a:b], "desired_goal": goal[a:b]}
+            final = m.get("final_next_obs") or {k: v[-1] for k, v in obs.items()}
+            nxt = {k: np.concatenate([v[1:], np.asarray(final[k], dtype=np.float64).reshape(1, -1)])
+                   for k, v in obs.items()}
+            ep_dones = dones[a:b].copy()
+            ep_dones[-1] = 1
+            writer.append(Episode(
+                obs=obs, next_obs=nxt, actions=actions[a:b], rewards=rewards[a:b], dones=ep_dones,
+                successes=successes[a:b], states=sim[a:b], success=bool(m.get("success", successes[b - 1])),
+                split=m.get("split", "train"), config_index=int(m.get("config_index", i)),
+                seed=int(m.get("seed", 0)), unstable=bool(m.get("unstable", False))))
+            _emit({"done": i + 1, "total": len(starts)})
+        writer.mark_complete()
+    _check_parent(parent)
     return {"out": str(out), "episodes": int(len(starts)), "frames": int(n_frames), "fps": ds.fps}
 
 
@@ -375,22 +353,26 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("out", type=Path)
     for q in (w, r):
         q.add_argument("--repo-id", required=True)
-        q.add_argument("--overwrite", action="store_true")
         q.add_argument("--parent", type=int, default=0, help="stop if this process (the caller) dies")
     a = p.parse_args(argv)
     try:
         if a.cmd == "write":
-            result = _write(a.src, a.out, a.repo_id, a.fps, a.task, a.overwrite, a.parent)
+            result = _write(a.src, a.out, a.repo_id, a.fps, a.task, a.parent)
         else:
-            result = _read(a.src, a.out, a.repo_id, a.overwrite, a.parent)
+            result = _read(a.src, a.out, a.repo_id, a.parent)
     except _Orphaned:
         sys.stderr.write("error: the calling process exited; nothing was written\n")
         return Interrupted.exit_code
     except PearError as exc:
         sys.stderr.write(f"error: {exc}\n")
         return exc.exit_code
-    except (ValueError, KeyError, OSError) as exc:  # LeRobot and pyarrow report bad datasets this way
-        sys.stderr.write(f"error: {type(exc).__name__}: {exc}\n")
+    except OSError as exc:  # the file system refused (read-only, full ...)
+        from pear.errors import os_error
+        err = os_error(exc)
+        sys.stderr.write(f"error: {err}\n")
+        return err.exit_code
+    except (ValueError, KeyError) as exc:  # LeRobot and pyarrow report bad datasets this way
+        sys.stderr.write(f"error: {type(exc).__name__}: {' '.join(str(exc).split())}\n")
         return DataError.exit_code
     _emit({"result": result})
     return 0

@@ -6,15 +6,15 @@ N actions and rewards, ``terminations`` all False (reaching a goal does not end 
 spec (id and kwargs) is recorded, so ``dataset.recover_environment()`` rebuilds it where pear is installed.
 
 ``out`` is a Minari datasets root (what ``MINARI_DATASETS_PATH`` points at); the dataset lands in
-``out/<dataset_id>``, built under a temporary root beside ``out`` and renamed into place when complete.
-Load it with ``MINARI_DATASETS_PATH=out`` and ``minari.load_dataset(dataset_id)``. Needs ``pear-hrl[minari]``.
+``out/<dataset_id>``, built under a temporary root beside ``out`` (hidden, with the writer's pid) and renamed
+into place when complete, under the lock of ``out/<dataset_id>`` (pear.outputs). Load it with
+``MINARI_DATASETS_PATH=out`` and ``minari.load_dataset(dataset_id)``. Needs ``pear-hrl[minari]``.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
-import tempfile
 import warnings
 from pathlib import Path
 from typing import Any, Callable
@@ -22,6 +22,7 @@ from typing import Any, Callable
 import numpy as np
 
 from pear.errors import DataError, UsageError
+from pear.outputs import OutputLock, check_output, publish, remove, remove_stale, temp_path
 
 NAMESPACE_METADATA = "namespace_metadata.json"
 
@@ -41,6 +42,8 @@ def export_minari(src: str | os.PathLike, out: str | os.PathLike, *, dataset_id:
     import pear.envs
     from pear.data.hdf5 import OBS_KEYS, read_demos, read_env_args
 
+    from pear.data.formats import check_dataset_id
+
     src, out = Path(src), Path(out).resolve()  # Minari mishandles relative roots
     demos = read_demos(src)
     if not demos:
@@ -48,40 +51,45 @@ def export_minari(src: str | os.PathLike, out: str | os.PathLike, *, dataset_id:
     env_args = read_env_args(src)
     entry = pear.envs.resolve(env_args.get("env_name") or env_args.get("env_id", ""))
     dataset_id = dataset_id or default_dataset_id(entry.name)
+    check_dataset_id(dataset_id, "minari")
     target = out / dataset_id
-    if target.exists() and not overwrite:
-        raise UsageError(f"{target} exists; pass --overwrite to replace it")
-    env = pear.envs.make(entry.name, **env_args.get("env_kwargs", {}))
-    buffers = []
-    for i, ep in enumerate(demos):
-        seq = {k: ep.state_sequence(k) for k in OBS_KEYS}
-        buffers.append(EpisodeBuffer(
-            id=i, seed=ep.seed, options={"split": ep.split, "index": ep.config_index},
-            observations=seq, actions=np.asarray(ep.actions, dtype=np.float32),
-            rewards=np.asarray(ep.rewards, dtype=np.float64), terminations=np.zeros(len(ep), dtype=bool),
-            truncations=np.asarray(ep.dones, dtype=bool),
-            infos={"is_success": np.asarray(env.success(seq["achieved_goal"], seq["desired_goal"]), dtype=bool)}))
-        if progress:
-            progress(i + 1, len(demos))
-    out.mkdir(parents=True, exist_ok=True)
-    tmp_root = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
-    previous = os.environ.get("MINARI_DATASETS_PATH")
-    os.environ["MINARI_DATASETS_PATH"] = str(tmp_root)
-    try:
-        with warnings.catch_warnings():  # advisory notes: no code_permalink, author_email, eval_env
-            warnings.simplefilter("ignore", UserWarning)
-            minari.create_dataset_from_buffers(
-                dataset_id, buffers, env=env, algorithm_name=env_args.get("expert", "scripted expert"),
-                author="pear", description=f"{len(demos)} scripted-expert demos of {entry.env_id} from {src.name}",
-                data_format="hdf5")
-        _publish(tmp_root, out, dataset_id)
-    finally:
-        env.close()
-        if previous is None:
-            os.environ.pop("MINARI_DATASETS_PATH", None)
-        else:
-            os.environ["MINARI_DATASETS_PATH"] = previous
-        shutil.rmtree(tmp_root, ignore_errors=True)
+    check_output(out, overwrite=True, inputs=[src], kind="dir")
+    check_output(target, overwrite=overwrite, inputs=[src], kind="dir")
+    with OutputLock(target):
+        check_output(target, overwrite=overwrite, inputs=[src], kind="dir")
+        remove_stale(out)
+        env = pear.envs.make(entry.name, **env_args.get("env_kwargs", {}))
+        tmp_root = temp_path(out)
+        previous = os.environ.get("MINARI_DATASETS_PATH")
+        try:
+            buffers = []
+            for i, ep in enumerate(demos):
+                seq = {k: ep.state_sequence(k) for k in OBS_KEYS}
+                buffers.append(EpisodeBuffer(
+                    id=i, seed=ep.seed, options={"split": ep.split, "index": ep.config_index},
+                    observations=seq, actions=np.asarray(ep.actions, dtype=np.float32),
+                    rewards=np.asarray(ep.rewards, dtype=np.float64), terminations=np.zeros(len(ep), dtype=bool),
+                    truncations=np.asarray(ep.dones, dtype=bool),
+                    infos={"is_success": np.asarray(env.success(seq["achieved_goal"], seq["desired_goal"]),
+                                                    dtype=bool)}))
+                if progress:
+                    progress(i + 1, len(demos))
+            tmp_root.mkdir(parents=True)
+            os.environ["MINARI_DATASETS_PATH"] = str(tmp_root)
+            with warnings.catch_warnings():  # advisory notes: no code_permalink, author_email, eval_env
+                warnings.simplefilter("ignore", UserWarning)
+                minari.create_dataset_from_buffers(
+                    dataset_id, buffers, env=env, algorithm_name=env_args.get("expert", "scripted expert"),
+                    author="pear", description=f"{len(demos)} scripted-expert demos of {entry.env_id} from {src.name}",
+                    data_format="hdf5")
+            _publish(tmp_root, out, dataset_id)
+        finally:
+            env.close()
+            if previous is None:
+                os.environ.pop("MINARI_DATASETS_PATH", None)
+            else:
+                os.environ["MINARI_DATASETS_PATH"] = previous
+            remove(tmp_root)
     return {"out": str(target), "dataset_id": dataset_id, "episodes": len(demos),
             "steps": int(sum(len(ep) for ep in demos)), "load": f"MINARI_DATASETS_PATH={out} "
             f"python -c \"import minari; minari.load_dataset('{dataset_id}')\""}
@@ -98,6 +106,4 @@ def _publish(tmp_root: Path, out: Path, dataset_id: str) -> None:
             shutil.copy2(meta, out / ns / NAMESPACE_METADATA)
     target = out / dataset_id
     target.parent.mkdir(parents=True, exist_ok=True)
-    if target.exists():  # --overwrite: move the old one aside first, delete it last
-        os.rename(target, tmp_root / "previous")
-    os.rename(tmp_root / dataset_id, target)
+    publish(tmp_root / dataset_id, target)  # --overwrite: the old one moves aside first, is deleted last

@@ -201,17 +201,14 @@ class ScoreRecorder:
 def write_subgoal_file(path, dg: SubgoalData, demo_lengths: Sequence[int], recorder: ScoreRecorder | None,
                        attrs: dict) -> None:
     """D_g as HDF5 (SPEC §3): per demo the subgoal indices, its (state, subgoal, next state, goal) rows and
-    the critic values each segment was chosen from; written to a temporary file, then renamed."""
+    the critic values each segment was chosen from. Writes ``path`` as given: callers write a temporary
+    that they rename into place (pear.outputs.atomic_output)."""
     import json
-    import os
-    from pathlib import Path
 
     import h5py
 
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
     offsets = np.concatenate([[0], np.cumsum([n - 1 for n in demo_lengths])])
-    with h5py.File(tmp, "w") as f:
+    with h5py.File(path, "w") as f:
         f.attrs["pear_dg_format_version"] = 1
         f.attrs["relabel"] = json.dumps(attrs)
         for i, subs in enumerate(dg.subgoals):
@@ -229,4 +226,3 @@ def write_subgoal_file(path, dg: SubgoalData, demo_lengths: Sequence[int], recor
                 g.create_dataset("score_q", data=np.concatenate([c[2] for c in calls]).astype(np.float32))
         f.attrs["num_demos"] = len(dg.subgoals)
         f.attrs["num_rows"] = len(dg)
-    os.replace(tmp, path)

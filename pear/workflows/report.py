@@ -9,6 +9,7 @@ and ``env.json`` (the env options from the demo file; optional, older runs lack 
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Sequence
@@ -16,7 +17,8 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from pear.errors import DataError, UsageError
-from pear.learn.run_folder import CONFIG, ENV_FILE, METRICS
+from pear.learn.run_folder import CONFIG, ENV_FILE, METRICS, read_json
+from pear.outputs import atomic_output, check_output
 
 
 @dataclass
@@ -41,19 +43,50 @@ class Run:
 
 
 def load_run(path: str | Path) -> Run:
-    """Read one run folder (config.json + metrics.jsonl)."""
+    """Read one run folder (config.json + metrics.jsonl); DataError for a file that is cut, binary, not
+    JSON, or whose rows do not hold the numbers a report draws (a NaN or an out-of-range success rate)."""
     path = Path(path)
     cfg_file, met_file = path / CONFIG, path / METRICS
-    if not cfg_file.exists() or not met_file.exists():
+    if not cfg_file.is_file() or not met_file.is_file():
         raise UsageError(f"{path} is not a run folder (needs {CONFIG} and {METRICS})")
+    cfg = read_json(cfg_file)
+    if not isinstance(cfg, dict):
+        raise DataError(f"{cfg_file}: not a config (a JSON object of fields)")
     try:
-        cfg = json.loads(cfg_file.read_text())
-        rows = [json.loads(line) for line in met_file.read_text().splitlines() if line.strip()]
-    except json.JSONDecodeError as exc:
-        raise DataError(f"{path}: unreadable JSON ({exc})") from None
+        text = met_file.read_bytes().decode("utf-8")
+        rows = [json.loads(line) for line in text.splitlines() if line.strip()]
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise DataError(f"{met_file}: unreadable ({' '.join(str(exc).split())})") from None
     if not rows:
         raise DataError(f"{met_file} holds no evaluation rows")
-    return Run(path, env_label(path, str(cfg.get("env"))), algo_label(cfg), int(cfg.get("seed", 0)), rows)
+    for i, row in enumerate(rows, 1):
+        problem = _row_problem(row)
+        if problem:
+            raise DataError(f"{met_file} row {i}: {problem}")
+    seed = cfg.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise DataError(f"{cfg_file}: seed is {seed!r}, not an integer")
+    return Run(path, env_label(path, str(cfg.get("env"))), algo_label(cfg, cfg_file), seed, rows)
+
+
+#: the numbers of a metrics row a report reads: (key, lowest, highest, may be null)
+_ROW_NUMBERS = (("env_steps", 0, math.inf, False), ("test_success", 0.0, 1.0, False), ("train_success", 0.0, 1.0, True),
+                ("nonstationarity", 0.0, math.inf, True), ("wall_time", 0.0, math.inf, True))
+
+
+def _row_problem(row: Any) -> str | None:
+    """What is wrong with one metrics row for a report, or None."""
+    if not isinstance(row, dict):
+        return f"{row!r} is not a row (a JSON object)"
+    for key, lo, hi, nullable in _ROW_NUMBERS:
+        if key not in row and key not in ("env_steps", "test_success"):
+            continue
+        v = row.get(key)
+        if v is None and nullable:
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+            return f"{key} is {v!r}, expected a number in [{lo}, {hi}]"
+    return None
 
 
 def env_label(path: Path, env: str) -> str:
@@ -62,10 +95,10 @@ def env_label(path: Path, env: str) -> str:
     env_file = path / ENV_FILE
     if not env_file.exists():
         return env
-    try:
-        kwargs = json.loads(env_file.read_text()).get("env_kwargs") or {}
-    except (json.JSONDecodeError, AttributeError) as exc:
-        raise DataError(f"{env_file}: unreadable ({exc})") from None
+    recorded = read_json(env_file)
+    kwargs = recorded.get("env_kwargs") or {} if isinstance(recorded, dict) else None
+    if not isinstance(kwargs, dict):
+        raise DataError(f"{env_file}: no env_kwargs object")
     return "+".join([env, *(f"{k}={v}" for k, v in sorted(kwargs.items()))])
 
 
@@ -75,9 +108,10 @@ NOT_VARIANT = frozenset({"seed", "demos", "threads", "bf16", "eval_every", "eval
                          "final_eval_episodes", "snapshots", "eval_async"})
 
 
-def algo_label(cfg: dict[str, Any]) -> str:
+def algo_label(cfg: dict[str, Any], source: Path | str = CONFIG) -> str:
     """The algo name, with the config fields that differ from its preset (``pear-irl+il_high=bc``, flat
-    names), so that a tuned or ablated run is never pooled with the preset's seeds."""
+    names), so that a tuned or ablated run is never pooled with the preset's seeds. A config whose values
+    fail their fields' types, choices or ranges is bad data (DataError naming ``source``)."""
     from pear.learn.config import TrainConfig  # lazy: the learning core imports torch, which a report needs not
     from pear.learn.presets import resolve
 
@@ -86,8 +120,11 @@ def algo_label(cfg: dict[str, Any]) -> str:
         # a field missing from a run's config did not exist when it ran: it ran at the field's default (the
         # behaviour before the field), whatever the preset sets now, as loading the config also reads it
         run = TrainConfig.from_dict(cfg).flat()
+    except UsageError as exc:
+        raise DataError(f"{source}: {exc}") from None
+    try:
         base = resolve(algo, run["env"], run["preset"]).flat()
-    except UsageError:
+    except UsageError:  # an env the presets do not know (a custom env, a variant name): the plain algo
         return algo
     shown = lambda v: list(v) if isinstance(v, tuple) else v  # noqa: E731 (labels keep the JSON spelling)
     diffs = [f"{k}={shown(run[k])}" for k in sorted(run) if k not in NOT_VARIANT and run[k] != base[k]]
@@ -245,18 +282,40 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def build_report(roots: Iterable[str | Path], out_dir: str | Path) -> dict[str, Any]:
-    """Everything `pear report` writes: curves, non-stationarity curves, summary.json and summary.md."""
-    runs = find_runs(roots)
+def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite: bool = False,
+                 subgoals: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Everything `pear report` writes: curves, non-stationarity curves, summary.json and summary.md, and
+    (``subgoals``: the keyword arguments of :func:`subgoal_picture` but run and output) a subgoal picture of
+    every run with a checkpoint.
+
+    The folder is one output (pear.outputs): refused if it exists (unless ``overwrite``, which replaces it as
+    a whole) or holds one of the run folders, built under a temporary name and renamed into place when
+    complete. The paths returned are the final ones."""
+    roots = [Path(r) for r in roots]
     out_dir = Path(out_dir)
-    figures = plot_curves(runs, out_dir)
-    if any("nonstationarity" in r for run in runs for r in run.rows):
-        figures += plot_curves(runs, out_dir, "nonstationarity", "subgoal distance after c steps")
-    rows = summary(runs)
-    (out_dir / "summary.json").write_text(json.dumps(rows, indent=2))
-    (out_dir / "summary.md").write_text(markdown_table(rows))
-    return {"runs": len(runs), "summary": rows, "figures": [str(f) for f in figures],
-            "tables": [str(out_dir / "summary.json"), str(out_dir / "summary.md")]}
+    check_output(out_dir, overwrite=overwrite, inputs=roots, kind="dir")
+    runs = find_runs(roots)
+    with atomic_output(out_dir, overwrite=overwrite, inputs=roots, kind="dir") as tmp:
+        tmp.mkdir()
+        figures = plot_curves(runs, tmp)
+        if any("nonstationarity" in r for run in runs for r in run.rows):
+            figures += plot_curves(runs, tmp, "nonstationarity", "subgoal distance after c steps")
+        rows = summary(runs)
+        (tmp / "summary.json").write_text(json.dumps(rows, indent=2))
+        (tmp / "summary.md").write_text(markdown_table(rows))
+        pictures = []
+        if subgoals is not None:
+            for r in runs:
+                if (r.path / "checkpoint.pt").exists():
+                    name = f"subgoals_{r.env}_{r.algo}_s{r.seed}.png"
+                    picture = subgoal_picture(r.path, tmp / name, **subgoals)
+                    pictures.append(picture | {"picture": str(out_dir / name)})
+    final = lambda p: str(out_dir / Path(p).name)  # noqa: E731 (the temporary folder is renamed into place)
+    result = {"runs": len(runs), "summary": rows, "figures": [final(f) for f in figures] + [p["picture"] for p in pictures],
+              "tables": [str(out_dir / "summary.json"), str(out_dir / "summary.md")]}
+    if subgoals is not None:
+        result["subgoal_pictures"] = pictures
+    return result
 
 
 def choose_snapshots(available: Sequence[int], requested: Sequence[int] | None = None) -> list[int]:

@@ -8,8 +8,13 @@ folder and a ``spec`` that identifies it. The sweep never imports the trainer: a
   exited 0. It records the spec, so a folder made by a different job is refused instead of being skipped.
 - **Interrupted** = the folder exists without the marker: the job is rerun with its ``resume_args``
   (``--resume``, which continues the trainer's last checkpoint).
-- **Busy** = another process holds the folder's lock: a job is locked for as long as its command runs,
-  and the command inherits the lock, so a job orphaned by a killed sweep is never run twice at once.
+- **Busy** = another process holds the folder's lock: a sweep holds a job's lock (``.sweep.lock`` in the
+  run folder, a ``filelock`` lock) for as long as its command runs, and ``pear train`` holds the run
+  folder's own lock while it trains (pear.outputs), so a job orphaned by a killed sweep, still training,
+  is never run twice at once: the next sweep finds it busy.
+
+Before the first job, :func:`check_jobs` checks the whole grid (envs, algos, the resolved config of every
+job, the demo files), so a typo fails at once instead of after the other jobs have trained.
 
 Launchers: :func:`run_local` (a pool of worker threads, each driving one job process at a time) and
 :func:`run_ray` (the same jobs as Ray tasks on an existing cluster, or a local one; ``pear[ray]``).
@@ -18,7 +23,6 @@ Run folders must be on a file system that every Ray node sees.
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import subprocess
@@ -30,8 +34,11 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
-from pear.errors import Interrupted, UsageError
+from filelock import FileLock, Timeout
+
+from pear.errors import DataError, Interrupted, SystemRefused, UsageError
 from pear.learn.run_folder import METRICS
+from pear.outputs import is_busy, is_temporary, write_text
 
 MARKER = "sweep_done.json"
 LOG = "sweep.log"
@@ -69,24 +76,30 @@ def job_state(job: Job) -> str:
     """``done``, ``partial`` (interrupted) or ``new``; UsageError if the folder belongs to another job."""
     run = Path(job.run_dir)
     marker = run / MARKER
+    if run.exists() and not run.is_dir():
+        raise SystemRefused(f"{run} is a file; the sweep needs a run folder there")
     if marker.exists():
-        recorded = json.loads(marker.read_text()).get("spec")
+        try:
+            recorded = json.loads(marker.read_bytes().decode("utf-8"))
+            recorded = recorded.get("spec") if isinstance(recorded, dict) else recorded
+        except (ValueError, UnicodeDecodeError):
+            raise DataError(f"{marker} is unreadable; delete it to run the job again") from None
         if recorded != job.spec:
             raise UsageError(f"{run} was made by another job ({recorded}), not {job.spec}; choose another --out")
         return "done"
-    return "partial" if run.exists() and any(p.name != LOCK for p in run.iterdir()) else "new"
+    return "partial" if run.exists() and any(p.name != LOCK and not is_temporary(p.name) for p in run.iterdir()) \
+        else "new"
 
 
 def last_metrics(run_dir: str | os.PathLike) -> dict[str, Any]:
     """The last row of the run folder's ``metrics.jsonl`` ({} if there is none)."""
     path = Path(run_dir) / METRICS
-    if not path.exists():
-        return {}
-    lines = [line for line in path.read_text().splitlines() if line.strip()]
     try:
-        return json.loads(lines[-1]) if lines else {}
-    except json.JSONDecodeError:
+        lines = [line for line in path.read_bytes().decode("utf-8").splitlines() if line.strip()]
+        row = json.loads(lines[-1]) if lines else {}
+    except (OSError, ValueError, UnicodeDecodeError):  # missing, cut or binary: the summary shows nothing
         return {}
+    return row if isinstance(row, dict) else {}
 
 
 _LIVE: set[subprocess.Popen] = set()
@@ -99,14 +112,17 @@ def run_job(job: Job) -> JobResult:
         return JobResult(job.name, job.run_dir, job.spec, "skipped", 0, metrics=last_metrics(job.run_dir))
     run = Path(job.run_dir)
     run.mkdir(parents=True, exist_ok=True)
-    with open(run / LOCK, "w") as lock:
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            return JobResult(job.name, job.run_dir, job.spec, "busy")
+    lock = FileLock(run / LOCK, timeout=0)
+    try:
+        lock.acquire()
+    except Timeout:
+        return JobResult(job.name, job.run_dir, job.spec, "busy")
+    try:
         state = job_state(job)  # again under the lock: another sweep may have finished it meanwhile
         if state == "done":
             return JobResult(job.name, job.run_dir, job.spec, "skipped", 0, metrics=last_metrics(job.run_dir))
+        if is_busy(run):  # a trainer of this folder still runs: the orphan of a killed sweep
+            return JobResult(job.name, job.run_dir, job.spec, "busy")
         resumed = state == "partial"
         argv = [sys.executable, *job.args, *(job.resume_args if resumed else ())]
         t0 = time.perf_counter()
@@ -114,7 +130,7 @@ def run_job(job: Job) -> JobResult:
             log.write(f"\n$ {' '.join(argv)}\n".encode())
             log.flush()
             proc = subprocess.Popen(argv, cwd=job.cwd or None, stdout=log, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, pass_fds=(lock.fileno(),))
+                                    stdin=subprocess.DEVNULL)
             with _LIVE_LOCK:
                 _LIVE.add(proc)
             try:
@@ -128,10 +144,12 @@ def run_job(job: Job) -> JobResult:
                     _LIVE.discard(proc)
         wall = time.perf_counter() - t0
         if rc == 0:
-            tmp = run / f".{MARKER}.tmp"
-            tmp.write_text(json.dumps({"spec": job.spec, "args": list(job.args), "wall_s": wall,
-                                       "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}, indent=1))
-            os.replace(tmp, run / MARKER)
+            write_text(run / MARKER, json.dumps({"spec": job.spec, "args": list(job.args), "wall_s": wall,
+                                                 "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}, indent=1))
+        elif rc == SystemRefused.exit_code and is_busy(run):  # another trainer took the folder meanwhile
+            return JobResult(job.name, job.run_dir, job.spec, "busy", rc, wall)
+    finally:
+        lock.release()
     status = ("resumed" if resumed else "ran") if rc == 0 else "failed"
     return JobResult(job.name, job.run_dir, job.spec, status, rc, wall, last_metrics(job.run_dir))
 
@@ -245,6 +263,44 @@ def train_jobs(envs: Iterable[str], algos: Iterable[str], seeds: Iterable[int], 
     if len({j.name for j in jobs}) != len(jobs):
         raise UsageError("the grid has duplicate entries (repeated env, algo or seed)")
     return jobs
+
+
+def check_jobs(jobs: Sequence[Job], overrides: dict[str, Any] | None = None) -> None:
+    """Check the whole grid before any job runs: every env and algo exists, every job's config resolves
+    (every --set value in its range), every demo file is valid, of its env and has what the algo needs.
+    ``overrides`` are the jobs' --set values, parsed. UsageError or DataError naming the first problem."""
+    import pear.envs
+    from pear.learn.demo_files import check_demo_file
+    from pear.learn.presets import resolve
+
+    overrides = dict(overrides or {})
+    checked: set[tuple[str, str, str]] = set()
+    for job in jobs:
+        spec = job.spec
+        env = str(spec["env"])
+        if ":" in env:
+            pear.envs.env_class(env)
+        else:
+            pear.envs.resolve(env)
+        values = {**overrides, "seed": spec["seed"]}
+        if spec.get("steps") is not None:
+            values["steps"] = spec["steps"]
+        demos = spec.get("demos") or values.get("demos")
+        if not demos and Path("data", f"{env}_demos.h5").exists():  # `pear train`'s default
+            demos = str(Path("data", f"{env}_demos.h5"))
+        if demos:
+            values["demos"] = str(demos)
+        try:
+            cfg = resolve(str(spec["algo"]), env, str(spec["preset"]), values)
+        except UsageError as exc:
+            raise UsageError(f"job {job.name}: {exc}") from None
+        key = (cfg.demos, env, cfg.algo)
+        if key not in checked:
+            checked.add(key)
+            try:
+                check_demo_file(cfg)
+            except (UsageError, DataError) as exc:
+                raise type(exc)(f"job {job.name}: {exc}") from None
 
 
 def _safe(name: str) -> str:
