@@ -35,6 +35,6 @@ fi
 # pip's chatter (warnings of the editable build) is shown only when a step fails
 pip_quiet() { local log; log=$("$VENV/bin/python" -m pip install -q "$@" 2>&1) || { echo "$log" >&2; return 1; }; }
 pip_quiet --upgrade pip
-pip_quiet "$LEROBOT_SPEC" h5py
+pip_quiet "$LEROBOT_SPEC" h5py "filelock>=3.12"  # filelock: the output locks of pear.outputs
 pip_quiet --no-deps -e .
 "$VENV/bin/python" -c "import lerobot, h5py, pear.data.lerobot; print('lerobot venv:', '$VENV', '| lerobot', lerobot.__version__)"

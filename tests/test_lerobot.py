@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -116,9 +117,9 @@ def test_kill_during_convert_leaves_nothing_at_the_target(exported, tmp_path):
     deadline = time.time() + 120
     worker_pid = None
     while time.time() < deadline and worker_pid is None:  # wait until episodes are being written
-        for tmp in tmp_path.glob(".big_lerobot.*.partial"):
-            if (tmp / "dataset" / "meta" / "info.json").exists() and (tmp / "owner.pid").exists():
-                worker_pid = int((tmp / "owner.pid").read_text())
+        for tmp in tmp_path.glob(f".big_lerobot.{proc.pid}.tmp"):
+            if (tmp / "meta" / "info.json").exists():
+                worker_pid = next(iter(_children(proc.pid)), None)
         time.sleep(0.02)
     assert worker_pid is not None, "the export never started"
     proc.send_signal(signal.SIGKILL)
@@ -130,7 +131,20 @@ def test_kill_during_convert_leaves_nothing_at_the_target(exported, tmp_path):
             break
         time.sleep(0.05)
     assert not target.exists()
-    assert not list(tmp_path.glob(".big_lerobot.*.partial")), "the worker left its temporary folder"
+    assert not list(tmp_path.glob(".big_lerobot.*.tmp")), "the worker left its temporary folder"
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (Linux /proc)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
 
 
 def test_convert_errors_are_one_line(exported, tmp_path):

@@ -445,9 +445,10 @@ def env_shapes(env_args: dict[str, Any]) -> tuple[dict[str, tuple[int, ...]] | N
     except UsageError:
         return None, f"env {name!r} is not installed here: shapes are not checked against it"
     try:
-        return pear.envs.facts(entry.name, env_args.get("env_kwargs") or {}), None
-    except ImportError:  # an interpreter without the simulator (LeRobot's venv)
+        pear.envs.env_class(entry.name)
+    except (ImportError, UsageError):  # an interpreter without the simulator (LeRobot's venv)
         return None, f"env {name!r} cannot be made here (no simulator): shapes are not checked against it"
+    return pear.envs.facts(entry.name, env_args.get("env_kwargs") or {}), None
 
 
 #: the env fact each demo array's trailing shape must equal

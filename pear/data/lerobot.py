@@ -355,6 +355,16 @@ def main(argv: list[str] | None = None) -> int:
         q.add_argument("--repo-id", required=True)
         q.add_argument("--parent", type=int, default=0, help="stop if this process (the caller) dies")
     a = p.parse_args(argv)
+    from pear.outputs import remove
+
+    try:
+        return _main(a)
+    finally:  # a worker that did not finish leaves nothing: nobody will rename its temporary into place
+        if not getattr(a, "finished", False):
+            remove(a.out)
+
+
+def _main(a: argparse.Namespace) -> int:
     try:
         if a.cmd == "write":
             result = _write(a.src, a.out, a.repo_id, a.fps, a.task, a.parent)
@@ -374,6 +384,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, KeyError) as exc:  # LeRobot and pyarrow report bad datasets this way
         sys.stderr.write(f"error: {type(exc).__name__}: {' '.join(str(exc).split())}\n")
         return DataError.exit_code
+    a.finished = True
     _emit({"result": result})
     return 0
 
