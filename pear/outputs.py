@@ -29,7 +29,7 @@ from typing import Iterable, Iterator
 
 from filelock import FileLock, Timeout
 
-from pear.errors import Busy, PearError, SystemRefused, UsageError, os_error
+from pear.errors import Busy, PearError, SystemRefused, UsageError, os_errno, os_error
 
 TMP = ".tmp"
 #: suffix of the temporaries of earlier versions (LeRobot and Minari exports), cleaned up the same way
@@ -113,9 +113,9 @@ class OutputLock:
             self._lock = None
             raise Busy(f"another pear process is writing {self.path} (it holds {self.file}); wait until it has "
                        "finished") from None
-        except OSError as exc:
+        except OSError as exc:  # the lock file cannot be made: the output could not be either
             self._lock = None
-            raise os_error(exc, self.file) from None
+            raise os_error(exc, self.path) from None
         return self
 
     def release(self) -> None:
@@ -158,13 +158,16 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-def _owner(tmp: Path) -> int:
-    """The pid in a temporary's name (``.NAME.PID.tmp``; older exports kept it in ``owner.pid``), else 0."""
-    stem = tmp.name[: -len(TMP)] if tmp.name.endswith(TMP) else tmp.name[: -len(LEGACY_TMP)]
-    digits = stem.rsplit(".", 1)[-1]
-    digits = "".join(ch for ch in digits if ch.isdigit()) if digits[:1].isdigit() else ""
-    if digits:
-        return int(digits)
+def _owner(tmp: Path, name: str | None = None) -> int:
+    """The pid in a temporary's name (``.NAME.PID[.TAG].tmp``; ``name`` is NAME where known), else the one an
+    older export kept in ``owner.pid``, else 0 (no owner: stale)."""
+    if name is not None and tmp.name.startswith(f".{name}."):
+        token = tmp.name[len(name) + 2:].split(".", 1)[0]
+        tokens = [token] if token.isdigit() else []
+    else:
+        tokens = [t for t in tmp.name.split(".")[2:-1] if t.isdigit()]
+    if tokens:
+        return int(tokens[-1] if name is None else tokens[0])
     with contextlib.suppress(OSError, ValueError):
         return int((tmp / "owner.pid").read_text())
     return 0
@@ -187,7 +190,7 @@ def remove_stale(path: str | os.PathLike) -> list[Path]:
     gone = []
     for pattern in (f".{path.name}.*{TMP}", f".{path.name}.*{LEGACY_TMP}"):
         for tmp in path.parent.glob(pattern):
-            pid = _owner(tmp)
+            pid = _owner(tmp, path.name)
             if pid != os.getpid() and not (pid and _pid_alive(pid)):
                 remove(tmp)
                 gone.append(tmp)
@@ -265,12 +268,12 @@ def atomic_output(path: str | os.PathLike, *, overwrite: bool = False, inputs: I
             publish(tmp, path)
         except BaseException as exc:
             remove(tmp)
-            if isinstance(exc, OSError):
-                raise os_error(exc, _named(exc, path)) from None
+            if isinstance(exc, OSError) or (isinstance(exc, RuntimeError) and os_errno(exc)):
+                raise os_error(exc, _named(exc, path)) from None  # h5py reports a full disk as RuntimeError
             raise
 
 
-def _named(exc: OSError, fallback: Path) -> Path:
+def _named(exc: BaseException, fallback: Path) -> Path:
     """The path an OSError is about: its own file name unless that is one of our temporaries."""
     name = getattr(exc, "filename", None)
     return Path(name) if name and not is_temporary(Path(name).name) else fallback

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import importlib
 import signal
 import sys
@@ -11,7 +12,7 @@ import typer
 from typer.exceptions import Abort, Exit, TyperException
 
 import pear
-from pear.errors import Interrupted, PearError, one_line, os_error
+from pear.errors import Interrupted, PearError, one_line, os_errno, os_error
 
 app = typer.Typer(
     name="pear",
@@ -89,6 +90,13 @@ def run(argv: list[str]) -> int:
     except OSError as exc:  # the file system refused (h5py, PIL and matplotlib raise OSError subclasses too)
         err = os_error(exc)
         return _fail(str(err), err.exit_code)
+    except RuntimeError as exc:  # h5py reports some failed writes (a full disk) as RuntimeError with an errno
+        if _terminated or not os_errno(exc):
+            if _terminated:
+                return _fail("interrupted", Interrupted.exit_code)
+            raise
+        err = os_error(exc)
+        return _fail(str(err), err.exit_code)
     except Exception:
         if not _terminated:
             raise
@@ -96,9 +104,21 @@ def run(argv: list[str]) -> int:
     return _fail("interrupted", Interrupted.exit_code) if _terminated else code
 
 
+def _unraisable(info: "sys.UnraisableHookArgs") -> None:
+    """After a failed write (a full disk), h5py's destructors fail again on the same file, each failure an
+    "Exception ignored" report; the command has reported the failure in its one line already. These echoes
+    (an OSError or RuntimeError that carries an errno) are dropped; anything else is reported as usual."""
+    exc = info.exc_value
+    if not (isinstance(exc, (OSError, RuntimeError)) and os_errno(exc) is not None):
+        sys.__unraisablehook__(info)
+
+
 def main() -> None:
     signal.signal(signal.SIGTERM, _sigterm)
-    sys.exit(run(sys.argv[1:]))
+    sys.unraisablehook = _unraisable
+    code = run(sys.argv[1:])
+    gc.collect()  # the objects of a failed write go while the hook is in place (at exit it is not)
+    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -21,10 +21,12 @@ out_console = Console()
 
 
 def progress_bar(disable: bool = False) -> Progress:
-    """A rich progress bar on stderr (transient; disabled for --json or when asked)."""
+    """A rich progress bar on stderr (transient; disabled for --json, when asked, and where stderr is no
+    terminal: there it would only leave an empty line before an error line)."""
     return Progress(
         TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[note]}"),
-        TimeElapsedColumn(), TimeRemainingColumn(), console=err_console, transient=True, disable=disable,
+        TimeElapsedColumn(), TimeRemainingColumn(), console=err_console, transient=True,
+        disable=disable or not err_console.is_terminal,
     )
 
 

@@ -166,6 +166,8 @@ class DemoWriter:
         self._lock: OutputLock | None = OutputLock(self.path).acquire() if lock else None
         self.f: h5py.File | None = None
         self.write_path = self.path
+        self._new_in_place = False  # a new file written in place: removed again if nothing is committed
+        self._committed = 0
         try:
             if lock:
                 remove_stale(self.path)
@@ -177,7 +179,7 @@ class DemoWriter:
                 self._create(env_args)
         except BaseException as exc:
             self.abort()
-            if isinstance(exc, OSError):
+            if isinstance(exc, OSError) or (isinstance(exc, RuntimeError) and os_errno(exc)):
                 raise os_error(exc, self.path) from None
             raise
         self.data = self.f["data"]
@@ -196,6 +198,7 @@ class DemoWriter:
 
     def _create(self, env_args: dict[str, Any]) -> None:
         self.write_path.parent.mkdir(parents=True, exist_ok=True)
+        self._new_in_place = self.write_path == self.path
         self.f = h5py.File(self.write_path, "w")
         self.f.attrs["pear_format_version"] = FORMAT_VERSION
         data = self.f.create_group("data")
@@ -220,7 +223,10 @@ class DemoWriter:
                 self._write_group(ep)
             self.data.attrs["attempts"] = self.attempts + 1
             self.f.flush()
-        except OSError as exc:  # a full disk, a file system gone read-only
+            self._committed += 1
+        except (OSError, RuntimeError) as exc:  # a full disk, a file system gone read-only (h5py: either)
+            if isinstance(exc, RuntimeError) and not os_errno(exc):
+                raise
             raise os_error(exc, self.path) from None
 
     def _write_group(self, ep: Episode) -> None:
@@ -251,7 +257,9 @@ class DemoWriter:
         try:
             self.data.attrs["complete"] = 1
             self.f.flush()
-        except OSError as exc:
+        except (OSError, RuntimeError) as exc:
+            if isinstance(exc, RuntimeError) and not os_errno(exc):
+                raise
             raise os_error(exc, self.path) from None
 
     def close(self) -> None:
@@ -261,22 +269,25 @@ class DemoWriter:
                 self.f.close()
             if self.write_path != self.path and self.write_path.exists():
                 os.replace(self.write_path, self.path)
-        except OSError as exc:
+        except (OSError, RuntimeError) as exc:
             self.abort()
+            if isinstance(exc, RuntimeError) and not os_errno(exc):
+                raise
             raise os_error(exc, self.path) from None
         finally:
             self._release()
 
     def abort(self) -> None:
         """Stop after a failure: a temporary build is deleted (an existing file stays as it was); a new
-        file written in place keeps its committed episodes (``--resume`` continues it)."""
+        file written in place keeps its committed episodes (``--resume`` continues it), and is deleted
+        if it has none."""
         try:
             if self.f is not None and self.f.id.valid:
                 self.f.close()
         except (OSError, RuntimeError):
             pass
         finally:
-            if self.write_path != self.path:
+            if self.write_path != self.path or (self._new_in_place and not self._committed):
                 remove(self.write_path)
             self._release()
 
@@ -533,7 +544,7 @@ def _scan_file(f: h5py.File, path: str | os.PathLike, keep: bool) -> tuple[Valid
         path=str(path), env_id=str(env_args.get("env_id", "")), env_args=env_args, episodes=len(names),
         steps=steps, successful=successful, attempts=attempts or 0, complete=bool(complete), splits=splits,
         uncommitted=uncommitted, mean_length=float(np.mean(lengths)) if lengths else 0.0, duplicates=len(repeats),
-        successful_train=successful_train,
+        successful_train=successful_train, extra={"shapes": {k: tuple(v) for k, v in dims.items()}},
     )
     if not info.complete:
         notes.append("collection did not finish (resume it with `pear collect ... --resume`)")

@@ -13,15 +13,19 @@ into place when complete, under the lock of ``out/<dataset_id>`` (pear.outputs).
 
 from __future__ import annotations
 
+import contextlib
+import gc
+import io
 import os
 import shutil
+import sys
 import warnings
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
-from pear.errors import DataError, UsageError
+from pear.errors import DataError, UsageError, os_errno, os_error
 from pear.outputs import OutputLock, check_output, publish, remove, remove_stale, temp_path
 
 NAMESPACE_METADATA = "namespace_metadata.json"
@@ -76,12 +80,25 @@ def export_minari(src: str | os.PathLike, out: str | os.PathLike, *, dataset_id:
                     progress(i + 1, len(demos))
             tmp_root.mkdir(parents=True)
             os.environ["MINARI_DATASETS_PATH"] = str(tmp_root)
-            with warnings.catch_warnings():  # advisory notes: no code_permalink, author_email, eval_env
-                warnings.simplefilter("ignore", UserWarning)
-                minari.create_dataset_from_buffers(
-                    dataset_id, buffers, env=env, algorithm_name=env_args.get("expert", "scripted expert"),
-                    author="pear", description=f"{len(demos)} scripted-expert demos of {entry.env_id} from {src.name}",
-                    data_format="hdf5")
+            chatter = io.StringIO()
+            try:
+                # advisory notes (no code_permalink, author_email, eval_env) are dropped; after a failed write
+                # h5py's destructors print each repeated failure as a traceback, dropped too (one line says it)
+                with warnings.catch_warnings(), contextlib.redirect_stderr(chatter):
+                    warnings.simplefilter("ignore", UserWarning)
+                    minari.create_dataset_from_buffers(
+                        dataset_id, buffers, env=env, algorithm_name=env_args.get("expert", "scripted expert"),
+                        author="pear", description=f"{len(demos)} scripted-expert demos of {entry.env_id} from "
+                        f"{src.name}", data_format="hdf5")
+            except (OSError, RuntimeError) as exc:  # a full disk, a read-only root (h5py: either, with an errno)
+                if isinstance(exc, RuntimeError) and not os_errno(exc):
+                    raise
+                failure = os_error(exc, target)
+                del exc
+                with contextlib.redirect_stderr(chatter):
+                    gc.collect()  # the failed file's h5py objects go now, while their echoes are dropped
+                raise failure from None
+            sys.stderr.write(chatter.getvalue())
             _publish(tmp_root, out, dataset_id)
         finally:
             env.close()

@@ -50,6 +50,15 @@ def check_demo_file(cfg: TrainConfig) -> None:
     report = validate(path)
     if report.errors:
         raise DataError(f"{path}: {report.errors[0]} ({len(report.errors)} problem(s); see `pear dataset validate`)")
-    demo_env_kwargs(cfg)
+    kwargs = demo_env_kwargs(cfg)
     if needs_demos(cfg) and not report.info.successful_train:
         raise DataError(f"{path} holds no successful train-split demos")
+    shapes = report.info.extra.get("shapes", {})
+    if shapes:
+        env = pear.envs.facts(cfg.env, kwargs)
+        for key, fact in (("observation", "observation"), ("desired_goal", "desired_goal"), ("actions", "action")):
+            if key == "actions" and cfg.structure.primitives:
+                continue
+            if key in shapes and tuple(shapes[key]) != tuple(env[fact]):
+                raise DataError(f"{path}: the demos' {fact.replace('_', ' ')} has size {tuple(shapes[key])}, env "
+                                f"{cfg.env} has {tuple(env[fact])} (demos of another env or env option?)")
