@@ -175,7 +175,8 @@ pear-irl pick pick 1 diagnostics/machines/epyc/pear-irl-pick-s1
 pear-irl pick pick 2 diagnostics/machines/epyc/pear-irl-pick-s2
 RUNS
 # shellcheck disable=SC2046  # one argument per run folder
-$PEAR report results/diagnostics/cpu-preset results/diagnostics/pick results/diagnostics/maze --out results/reports/diagnostics
+$PEAR report results/diagnostics/cpu-preset results/diagnostics/pick results/diagnostics/maze --out results/reports/diagnostics \
+    --overwrite
 $PEAR report results/diagnostics/cpu-preset/pear-{bc,irl}-pick-s* results/diagnostics/cpu-preset/pear-{bc,irl}-maze-s? \
-    results/diagnostics/cpu-preset/pear-{bc,irl}-maze-ego-s? --out results/reports/diagnostics/preset
-$PEAR report results/diagnostics/machines/epyc/pear-bc-pick-s0 results/diagnostics/machines/epyc/pear-irl-pick-nice-s0 results/diagnostics/machines/epyc/pear-bc-maze-ego-s0 results/diagnostics/machines/epyc/pear-irl-maze-ego-nice-s0 --out results/reports/diagnostics/epyc
+    results/diagnostics/cpu-preset/pear-{bc,irl}-maze-ego-s? --out results/reports/diagnostics/preset --overwrite
+$PEAR report results/diagnostics/machines/epyc/pear-bc-pick-s0 results/diagnostics/machines/epyc/pear-irl-pick-nice-s0 results/diagnostics/machines/epyc/pear-bc-maze-ego-s0 results/diagnostics/machines/epyc/pear-irl-maze-ego-nice-s0 --out results/reports/diagnostics/epyc --overwrite

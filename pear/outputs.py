@@ -211,9 +211,16 @@ def remove_stale_in(folder: str | os.PathLike) -> list[Path]:
     return gone
 
 
-def publish(tmp: Path, path: Path) -> None:
-    """Rename a finished temporary into place; an existing folder moves aside first, then is deleted."""
-    if tmp.is_dir() and path.exists():
+def publish(tmp: Path, path: Path, merge: bool = False) -> None:
+    """Rename a finished temporary into place; an existing folder moves aside first, then is deleted, or
+    (``merge``) keeps its other files and gets each file of the temporary renamed over its own."""
+    if merge and tmp.is_dir() and path.is_dir():
+        for src in sorted(p for p in tmp.rglob("*") if not p.is_dir()):
+            dest = path / src.relative_to(tmp)
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(src, dest)
+        remove(tmp)
+    elif tmp.is_dir() and path.exists():
         old = temp_path(path, ".old")
         os.rename(path, old)
         try:
@@ -246,13 +253,14 @@ def write_failure(exc: BaseException, path: str | os.PathLike) -> PearError:
 
 @contextlib.contextmanager
 def atomic_output(path: str | os.PathLike, *, overwrite: bool = False, inputs: Iterable[str | os.PathLike] = (),
-                  kind: str = "file", option: str = "--out", lock: bool = True) -> Iterator[Path]:
+                  kind: str = "file", option: str = "--out", lock: bool = True, merge: bool = False) -> Iterator[Path]:
     """Check, lock, hand out the temporary path to write, rename it into place when the block ends.
 
     ``with atomic_output(out, overwrite=o, inputs=[src]) as tmp: write(tmp)``. The checks of
     :func:`check_output` run before anything else and again once the lock is held (another writer may have
     finished meanwhile); on any failure the temporary is removed and an OSError becomes a one-line error.
-    The block must create ``tmp`` (a file, or a folder for ``kind="dir"``)."""
+    The block must create ``tmp`` (a file, or a folder for ``kind="dir"``). ``merge``: an existing folder
+    keeps the files the new one does not have (each file of the new one replaces its own atomically)."""
     path = Path(path)
     inputs = list(inputs)
     check_output(path, overwrite=overwrite, inputs=inputs, kind=kind, option=option)
@@ -265,7 +273,7 @@ def atomic_output(path: str | os.PathLike, *, overwrite: bool = False, inputs: I
             yield tmp
             if not (tmp.exists() or tmp.is_symlink()):
                 raise PearError(f"nothing was written to {path}")
-            publish(tmp, path)
+            publish(tmp, path, merge=merge)
         except BaseException as exc:
             remove(tmp)
             if isinstance(exc, OSError) or (isinstance(exc, RuntimeError) and os_errno(exc)):

@@ -17,8 +17,9 @@ def register(app: typer.Typer) -> None:
 def report(
     runs: list[Path] = typer.Argument(..., help="Run folders, or folders containing run folders (searched recursively)."),
     out: Path = typer.Option(Path("results/reports/latest"), "--out", "-o", help="Folder for figures and tables "
-                             "(a new one; --overwrite replaces an existing one as a whole)."),
-    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing --out folder."),
+                             "(a new one, or an existing one with --overwrite)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Write into an existing --out folder: the report's "
+                                   "files replace their namesakes, other files there stay."),
     subgoals: bool = typer.Option(False, "--subgoals", help="Also draw each run's proposed subgoals on a test "
                                   "scene, one panel per policy snapshot (hierarchical runs with 3-d goals; needs "
                                   "OSMesa); a run without snapshots draws its checkpoint."),

@@ -512,3 +512,17 @@ def test_more_episodes_than_configurations_is_refused(tmp_path, capsys):
     with pytest.raises(UsageError, match="a split has 100 configurations"):
         collect("maze", 101, tmp_path / "x.h5")
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_report_into_an_existing_folder_needs_overwrite_and_keeps_its_other_files(pm, tmp_path, capsys):
+    _, run_dir = pm
+    out = tmp_path / "report"
+    assert run(["report", str(run_dir), "--out", str(out), "--json"]) == 0
+    capsys.readouterr()
+    (out / "notes.md").write_text("a page of mine")
+    (out / "summary.md").write_text("stale")
+    one_error(capsys, run(["report", str(run_dir), "--out", str(out)]), 2, "exists")
+    assert (out / "summary.md").read_text() == "stale"
+    assert run(["report", str(run_dir), "--out", str(out), "--overwrite", "--json"]) == 0
+    assert (out / "notes.md").read_text() == "a page of mine" and (out / "summary.md").read_text() != "stale"
+    assert leftovers(tmp_path) == []

@@ -288,14 +288,15 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite:
     (``subgoals``: the keyword arguments of :func:`subgoal_picture` but run and output) a subgoal picture of
     every run with a checkpoint.
 
-    The folder is one output (pear.outputs): refused if it exists (unless ``overwrite``, which replaces it as
-    a whole) or holds one of the run folders, built under a temporary name and renamed into place when
-    complete. The paths returned are the final ones."""
+    The folder is one output (pear.outputs): refused if it exists (unless ``overwrite``) or holds one of the
+    run folders, built under a temporary name and renamed into place when complete; with ``overwrite`` the
+    report's files replace their namesakes in the existing folder, whose other files (other reports, older
+    pictures) stay. The paths returned are the final ones."""
     roots = [Path(r) for r in roots]
     out_dir = Path(out_dir)
     check_output(out_dir, overwrite=overwrite, inputs=roots, kind="dir")
     runs = find_runs(roots)
-    with atomic_output(out_dir, overwrite=overwrite, inputs=roots, kind="dir") as tmp:
+    with atomic_output(out_dir, overwrite=overwrite, inputs=roots, kind="dir", merge=True) as tmp:
         tmp.mkdir()
         figures = plot_curves(runs, tmp)
         if any("nonstationarity" in r for run in runs for r in run.rows):
