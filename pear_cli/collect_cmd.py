@@ -37,7 +37,8 @@ def collect(
                                                 "(repeatable; an option the env does not take is a usage error)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON (no progress bar)."),
     formats: str = typer.Option("hdf5", "--format", help="Comma-separated: hdf5 (always written: the crash-safe "
-                                "primary), lerobot (FILE_lerobot/), minari; exports are made once collection is done."),
+                                "primary), lerobot (FILE_lerobot/), minari; exports are made once collection is done "
+                                "(an existing export needs --overwrite or --resume)."),
 ) -> None:
     """Run the environment's scripted expert and write demonstrations (robomimic-layout HDF5)."""
     import pear.workflows.collect
@@ -52,6 +53,7 @@ def collect(
 
     entry = pear.envs.resolve(env)
     out = out or Path("data") / f"{entry.name}_demos.h5"
+    _check_exports(out, entry.name, exports, overwrite or resume)
     with progress_bar(disable=as_json) as bar:
         task = bar.add_task(f"collect {entry.name}", total=episodes, note="")
 
@@ -77,3 +79,16 @@ def collect(
                 err_console.print(f"{fmt}: {done['out']}")
     if result.kept < episodes:
         raise PearError(f"only {result.kept} of {episodes} demos after {result.attempts} attempts (file is valid)")
+
+
+def _check_exports(out: Path, env_name: str, exports: list[str], overwrite: bool) -> None:
+    """Refuse before collecting an export target that exists (without --overwrite or --resume)."""
+    from pear.data.formats import default_export_out
+    from pear.data.minari import default_dataset_id
+    from pear.outputs import check_output
+
+    for fmt in exports:
+        target = default_export_out(out, fmt)
+        if fmt == "minari":
+            target = target / default_dataset_id(env_name)
+        check_output(target, overwrite=overwrite, inputs=[out], kind="dir", option=f"--format {fmt}")

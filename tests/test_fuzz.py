@@ -345,7 +345,7 @@ def command(draw, world, which: str):
         argv += options(draw, {"--json": None})
         return argv, None, [src]
     # sweep: at least one entry of the grid is bad, so nothing may train
-    good_envs, good_algos = [ENV], ["pear-bc"]
+    good_envs, good_algos = [ENV], ["pear-bc", "flat"]
     envs = draw(st.lists(st.sampled_from(["nope", "pick", ENV, ""]), min_size=1, max_size=2))
     algos = draw(st.lists(st.sampled_from(["pear-bc", "nope", "flat"]), min_size=1, max_size=2))
     seeds = draw(st.sampled_from(["0", "-1", "x", "0-1", "", "0,0"]))

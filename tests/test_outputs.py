@@ -197,6 +197,15 @@ def _collect_argv(out: Path, n: int, *extra: str) -> list[str]:
     return ["collect", "--env", "maze", "--episodes", str(n), "--out", str(out), "--json", *extra]
 
 
+def test_collect_refuses_an_existing_export_before_it_collects(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("minari")
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "datasets"))
+    assert run(_collect_argv(tmp_path / "a.h5", 1, "--format", "hdf5,minari")) == 0
+    capsys.readouterr()
+    one_error(capsys, run(_collect_argv(tmp_path / "b.h5", 1, "--format", "minari")), 2, "expert-v0 exists")
+    assert not (tmp_path / "b.h5").exists()
+
+
 def test_two_collects_at_once_the_second_gets_one_line_and_the_first_keeps_its_demos(tmp_path, capsys):
     out = tmp_path / "c.h5"
     proc = subprocess.Popen([sys.executable, "-m", "pear_cli", *_collect_argv(out, 10)], stdout=subprocess.DEVNULL,
