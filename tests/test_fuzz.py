@@ -144,10 +144,6 @@ def digest(*paths: Path) -> dict[str, str]:
     return out
 
 
-def same(a: Path, b: Path) -> bool:
-    return Path(a).absolute() == Path(b).absolute()
-
-
 def scratch(w) -> Path:
     return Path(tempfile.mkdtemp(dir=w["root"], prefix="case-"))
 
@@ -555,14 +551,12 @@ def apply_run_damage(run_dir: Path, target: str, kind: str, frac: float, pick: i
     elif kind == "empty":
         path.write_bytes(b"")
     elif target == "config.json":  # one field, nested or flat, gets an odd JSON value
-        from pear.learn.config import TrainConfig
         cfg = json.loads(path.read_text())
         names = [(g, a) for g, a in FIELDS.values()]
         group, attr = names[pick % len(names)]
         holder = cfg[group] if group else cfg
         holder[attr] = json.loads(odd) if odd not in ("NaN", "Infinity") else float(odd.replace("Infinity", "inf"))
         path.write_text(json.dumps(cfg))
-        assert TrainConfig  # the loader is what is under test
     elif target == "metrics.jsonl":
         rows = [json.loads(x) for x in path.read_text().splitlines()]
         key = ("test_success", "env_steps", "nonstationarity", "train_success", "step", "final")[pick % 6]

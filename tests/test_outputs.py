@@ -22,7 +22,7 @@ import h5py
 import numpy as np
 import pytest
 
-from pear.errors import Busy, PearError, SystemRefused, UsageError
+from pear.errors import Busy, SystemRefused, UsageError
 from pear.outputs import OutputLock, atomic_output, check_output, lock_path, remove_stale, temp_path
 from pear_cli.app import run
 

@@ -462,8 +462,9 @@ def env_shapes(env_args: dict[str, Any]) -> tuple[dict[str, tuple[int, ...]] | N
     return pear.envs.facts(entry.name, env_args.get("env_kwargs") or {}), None
 
 
-#: the env fact each demo array's trailing shape must equal
-_ENV_FACT = {"actions": "action", "states": "state", **{f"{g}/{k}": k for g in ("obs", "next_obs") for k in OBS_KEYS}}
+#: the env fact each demo array's trailing shape must equal (the arrays learning reads; the MuJoCo states
+#: only replay needs, and their size may differ between MuJoCo versions: a mismatch there is a note)
+_ENV_FACT = {"actions": "action", **{f"{g}/{k}": k for g in ("obs", "next_obs") for k in OBS_KEYS}}
 _ONE_D = ("rewards", "dones", "successes")
 
 
@@ -536,6 +537,10 @@ def _scan_file(f: h5py.File, path: str | os.PathLike, keep: bool) -> tuple[Valid
     attempts = _attr_int(data, "attempts")
     if attempts is None or attempts < len(names):
         errors.append(f"attempts = {data.attrs.get('attempts')!r} is less than the {len(names)} demos")
+    if shapes and "state" in shapes and "states" in dims and dims["states"] != tuple(shapes["state"]):
+        notes.append(f"states have {dims['states'][0] if dims['states'] else 0} columns, the env's MuJoCo state "
+                     f"here has {shapes['state'][0] if shapes['state'] else 0} (another MuJoCo version?): replaying "
+                     "the demos from their states needs the version they were collected with")
     if repeats:
         notes.append(f"{len(repeats)} demo(s) repeat the configuration of an earlier demo, so add no new scene: "
                      + ", ".join(repeats[:3]) + (" ..." if len(repeats) > 3 else ""))

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import pear.envs
-from pear.errors import DataError, UsageError
+from pear.errors import DataError, SystemRefused, UsageError
 from pear.learn.config import TrainConfig
 
 
@@ -43,8 +43,10 @@ def check_demo_file(cfg: TrainConfig) -> None:
             raise UsageError(f"algo {cfg.algo} needs demonstrations: pass --demos FILE.h5")
         return
     path = Path(cfg.demos)
+    if path.is_dir():
+        raise SystemRefused(f"{path} is a folder, not a demo file")
     if not path.is_file():
-        raise UsageError(f"demo file not found: {path}" + (" (it is a folder)" if path.is_dir() else ""))
+        raise UsageError(f"demo file not found: {path}")
     from pear.data.hdf5 import validate
 
     report = validate(path)

@@ -31,7 +31,7 @@ from pear.learn.forked import ForkedCall
 from pear.learn.config import TrainConfig
 from pear.learn.demo_files import demo_env_kwargs, needs_demos  # noqa: F401 (demo_env_kwargs: part of this API)
 from pear.learn.relabel import DemoArrays
-from pear.learn.run_folder import (CHECKPOINT, CONFIG, ENV_FILE, METRICS, add_provenance, atomic_save,
+from pear.learn.run_folder import (CHECKPOINT, CONFIG, ENV_FILE, METRICS, SNAPSHOTS, add_provenance, atomic_save,
                                    atomic_write_text, read_config, snapshot_path, write_metrics)
 from pear.outputs import OutputLock, remove_stale_in
 from pear.splits import SPLIT_SIZE
@@ -47,8 +47,10 @@ def load_demos(cfg: TrainConfig) -> list[DemoArrays]:
             raise UsageError(f"algo {cfg.algo} needs demonstrations: pass --demos FILE.h5")
         return []
     from pear.data.hdf5 import read_demos
+    if Path(cfg.demos).is_dir():
+        raise SystemRefused(f"{cfg.demos} is a folder, not a demo file")
     if not Path(cfg.demos).is_file():
-        raise UsageError(f"demo file not found: {cfg.demos}" + (" (it is a folder)" if Path(cfg.demos).is_dir() else ""))
+        raise UsageError(f"demo file not found: {cfg.demos}")
     demos = demo_arrays(read_demos(cfg.demos, split="train"), cfg.n_demos, cfg.demo_tail)
     if not demos and needs_demos(cfg):
         raise DataError(f"{cfg.demos} holds no successful train-split demos")
@@ -62,7 +64,7 @@ def check_demo_shapes(env: Any, demos: Sequence[DemoArrays], cfg: TrainConfig) -
             "desired goal": space["desired_goal"].shape}
     if not cfg.structure.primitives:  # a primitive agent acts in primitives, never with the demos' actions
         want["action"] = env.action_space.shape
-    for i, d in enumerate(demos):
+    for d in demos:
         got = {"observation": d.obs.shape[1:], "achieved goal": d.ag.shape[1:], "desired goal": d.goal.shape[1:],
                "action": d.actions.shape[1:]}
         for what, shape in want.items():
@@ -238,8 +240,7 @@ class Trainer:
         except FileExistsError:
             raise SystemRefused(f"{self.out} is a file; a run folder is meant") from None
         remove_stale_in(self.out)
-        if (self.out / "snapshots").is_dir():
-            remove_stale_in(self.out / "snapshots")
+        remove_stale_in(self.out / SNAPSHOTS)
         atomic_write_text(self.out / CONFIG, cfg.to_json())
         env_file = {"env": cfg.env, "env_kwargs": self.env_kwargs}
         atomic_write_text(self.out / ENV_FILE, json.dumps(env_file, sort_keys=True))
