@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import importlib
 import signal
 import sys
@@ -11,13 +12,14 @@ import typer
 from typer.exceptions import Abort, Exit, TyperException
 
 import pear
-from pear.errors import Interrupted, PearError
+from pear.errors import Interrupted, PearError, one_line, os_errno, os_error
 
 app = typer.Typer(
     name="pear",
     help="PEAR tool suite: environments, scripted experts, demo datasets, hierarchical RL training and evaluation.\n\n"
     "Exit codes: 0 ok, 1 failed result, 2 usage error (unknown env/algo, bad option, missing file), "
-    "3 bad data (corrupt/inconsistent file, NaN), 130 interrupted.",
+    "3 bad data (corrupt/inconsistent file, NaN), 4 the system refused (permission, read-only or full disk, a "
+    "folder where a file is meant, another pear process writing that output), 130 interrupted.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
@@ -68,7 +70,7 @@ def _sigterm(signum: int, frame: object) -> None:
 
 
 def _fail(message: str, code: int) -> int:
-    sys.stderr.write(f"error: {message}\n")
+    sys.stderr.write(f"error: {one_line(message)}\n")
     return code
 
 
@@ -85,6 +87,16 @@ def run(argv: list[str]) -> int:
         return _fail("interrupted", Interrupted.exit_code)
     except PearError as exc:
         return _fail(str(exc), exc.exit_code)
+    except OSError as exc:  # the file system refused (h5py, PIL and matplotlib raise OSError subclasses too)
+        err = os_error(exc)
+        return _fail(str(err), err.exit_code)
+    except RuntimeError as exc:  # h5py reports some failed writes (a full disk) as RuntimeError with an errno
+        if _terminated or not os_errno(exc):
+            if _terminated:
+                return _fail("interrupted", Interrupted.exit_code)
+            raise
+        err = os_error(exc)
+        return _fail(str(err), err.exit_code)
     except Exception:
         if not _terminated:
             raise
@@ -92,9 +104,21 @@ def run(argv: list[str]) -> int:
     return _fail("interrupted", Interrupted.exit_code) if _terminated else code
 
 
+def _unraisable(info: "sys.UnraisableHookArgs") -> None:
+    """After a failed write (a full disk), h5py's destructors fail again on the same file, each failure an
+    "Exception ignored" report; the command has reported the failure in its one line already. These echoes
+    (an OSError or RuntimeError that carries an errno) are dropped; anything else is reported as usual."""
+    exc = info.exc_value
+    if not (isinstance(exc, (OSError, RuntimeError)) and os_errno(exc) is not None):
+        sys.__unraisablehook__(info)
+
+
 def main() -> None:
     signal.signal(signal.SIGTERM, _sigterm)
-    sys.exit(run(sys.argv[1:]))
+    sys.unraisablehook = _unraisable
+    code = run(sys.argv[1:])
+    gc.collect()  # the objects of a failed write go while the hook is in place (at exit it is not)
+    sys.exit(code)
 
 
 if __name__ == "__main__":

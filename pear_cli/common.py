@@ -33,12 +33,13 @@ class RateColumn(ProgressColumn):
 
 
 def progress_bar(disable: bool = False) -> Progress:
-    """A rich progress bar on stderr (transient; disabled for --json or when asked): done of total, a note
-    (e.g. the last test success), the rate, elapsed time and the estimated time left."""
+    """A rich progress bar on stderr (transient; disabled for --json, when asked, and where stderr is no
+    terminal: there it would only leave an empty line before an error line): done of total, a note (e.g. the
+    last test success), the rate, elapsed time and the estimated time left."""
     return Progress(
         TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[note]}"),
         RateColumn(), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=err_console,
-        transient=True, disable=disable,
+        transient=True, disable=disable or not err_console.is_terminal,
     )
 
 

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 import pear.envs
+from pear.data.hdf5 import OBS_KEYS, read_demos, read_env_args, validate
+from pear.errors import UsageError
 from pear.workflows.collect import collect
-from pear.data.hdf5 import OBS_KEYS, read_demos, validate
 from pear_cli.app import run
 
 
@@ -106,3 +107,18 @@ def test_cli_collect_json_and_refuses_to_clobber(tmp_path, capsys):
     assert d["kept"] == 2 and d["expert_success_rate"] == 1.0
     assert run(["collect", "--env", "maze", "--episodes", "2", "--out", str(out)]) == 2
     assert "exists" in capsys.readouterr().err
+
+
+def test_noisy_share_makes_sub_optimal_demos_reproducibly(tmp_path):
+    """--noisy-share / --noise-std: that share of the attempts acts with noisy expert actions (recorded as
+    executed); the same seed draws the same ones; the file's env_args say so; share 0 is the plain expert."""
+    clean = collect("pick", 4, tmp_path / "clean.h5", seed=3)
+    noisy = collect("pick", 4, tmp_path / "noisy.h5", seed=3, noisy_share=1.0, noise_std=0.1)
+    again = collect("pick", 4, tmp_path / "again.h5", seed=3, noisy_share=1.0, noise_std=0.1)
+    a, b, c = (read_demos(r.path) for r in (clean, noisy, again))
+    same_config = [(x, y) for x in a for y in b if x.config_index == y.config_index]
+    assert same_config and all(not np.allclose(x.actions[: len(y)], y.actions[: len(x)]) for x, y in same_config)
+    assert all(np.array_equal(y.actions, z.actions) for y, z in zip(b, c))
+    assert read_env_args(noisy.path)["noisy_share"] == 1.0 and "noisy_share" not in read_env_args(clean.path)
+    with pytest.raises(UsageError, match="both or neither"):
+        collect("pick", 2, tmp_path / "bad.h5", noisy_share=0.5)

@@ -110,19 +110,21 @@ def run_row(run: Run, out_dir: Path) -> dict[str, Any]:
 
 def write_page(path: Path, runs: Sequence[Run], rows: list[dict[str, Any]], aggregates: list[dict[str, Any]],
                figures: Sequence[tuple[Path, str]], ablations: Sequence[tuple[Path, str]],
-               pictures: Sequence[tuple[Path, str, dict[str, Any]]]) -> Path:
-    """Render the page into ``path``; figures are linked by their names relative to its folder."""
+               pictures: Sequence[tuple[Path, str, dict[str, Any]]], *, title: str,
+               run_paths_from: Path) -> Path:
+    """Render the page into ``path``; figures are linked by their names relative to its folder, run
+    folders relative to ``run_paths_from`` (the folder the page ends up in)."""
     import datetime as dt
 
     out_dir = path.parent
     fig = lambda p, caption: {"src": os.path.relpath(p, out_dir), "name": Path(p).stem, "caption": caption}
     env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
     html = env.from_string(_TEMPLATE).render(
-        title=f"PEAR report: {out_dir.name}", runs=runs, envs=sorted({r.env for r in runs}),
+        title=f"PEAR report: {title}", runs=runs, envs=sorted({r.env for r in runs}),
         built=dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), rows=rows, aggregates=aggregates,
         figures=[fig(p, c) for p, c in figures], ablations=[fig(p, c) for p, c in ablations],
         pictures=[fig(p, f"{c} Run {meta['run']}, {meta['split']} configuration {meta['index']}.")
                   for p, c, meta in pictures],
-        run_rows=[run_row(r, out_dir) for r in sorted(runs, key=lambda r: (r.env, r.algo, r.seed))], num=_num)
+        run_rows=[run_row(r, run_paths_from) for r in sorted(runs, key=lambda r: (r.env, r.algo, r.seed))], num=_num)
     path.write_text(html)
     return path
