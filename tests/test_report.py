@@ -14,7 +14,7 @@ import pytest
 
 from pear.errors import UsageError
 from pear.learn.presets import resolve
-from pear.workflows.report import find_runs, iqm, iqm_ci, markdown_table, summary, task_aggregates
+from pear.workflows.report import find_runs, iqm, iqm_ci, markdown_table, summary, table_by_env, task_aggregates
 from pear_cli.app import run
 
 
@@ -70,6 +70,10 @@ def test_table_has_train_success_paper_number_and_minutes(tmp_path):
     assert row["wall_time_s"] == pytest.approx(750.0) and row["wall_time_max_s"] == 900.0
     line = markdown_table([row]).splitlines()[-1]
     assert "0.60 (0.50–0.70)" in line and "| 0.80 |" in line and "0.79 †" in line and "12.5 (15.0)" in line
+    wide = table_by_env([row, dict(row, env="maze", algo="pear-bc", paper=0.57, paper_protocol="test")]).splitlines()
+    assert wide[0].startswith("| env | pear-irl: test mean") and "pear-bc: test mean" in wide[0]
+    assert wide[2] == "| maze | – | – | – | – | 0.60 (0.50–0.70), n=2 | 0.80 | 0.57 | 12.5 |"
+    assert wide[3] == "| bin | 0.60 (0.50–0.70), n=2 | 0.80 | 0.79 † | 12.5 | – | – | – | – |"
 
 
 def test_env_variants_are_separate_curves(tmp_path):

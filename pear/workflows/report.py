@@ -411,6 +411,31 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def table_by_env(rows: list[dict[str, Any]]) -> str:
+    """The paper's table layout: one line per env, per algorithm its test mean (min–max), train mean, the
+    paper's number (†: train success) and minutes per run; envs and algorithms in the paper's order."""
+    from pear.learn.algos import ALGOS
+
+    order = {name: i for i, name in enumerate([*PAPER_SUCCESS, *ALGOS])}  # the paper's envs, then algorithms
+    algos = sorted(dict.fromkeys(r["algo"] for r in rows), key=lambda a: (order.get(a.split("+")[0], len(order)), a))
+    envs = sorted(dict.fromkeys(r["env"] for r in rows), key=lambda e: (order.get(e.split("+")[0], len(order)), e))
+    cell = {(r["env"], r["algo"]): r for r in rows}
+    head = "| env | " + " | ".join(f"{a}: test mean (min–max) | train | paper | min/run" for a in algos) + " |"
+    lines = [head, "|---|" + "---|---|---|---|" * len(algos)]
+    for env in envs:
+        parts = []
+        for a in algos:
+            r = cell.get((env, a))
+            if r is None:
+                parts.append("– | – | – | –")
+                continue
+            paper = _num(r.get("paper")) + (" †" if r.get("paper") is not None and r.get("paper_protocol") == "train" else "")
+            parts.append(f"{r['mean']:.2f} ({r['min']:.2f}–{r['max']:.2f}), n={r['n']} | {_num(r.get('train_mean'))} | "
+                         f"{paper} | {_num(r.get('wall_time_s', np.nan) / 60, '.1f')}")
+        lines.append(f"| {env} | " + " | ".join(parts) + " |")
+    return "\n".join(lines) + "\n"
+
+
 #: what each figure of the report shows, and which of the paper's figures it corresponds to
 CAPTIONS = {
     "test_success": "Success rate on held-out test configurations over training: mean line and min-max band "
@@ -457,6 +482,7 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite:
         rows, aggregates = summary(runs), task_aggregates(runs)
         (tmp / "summary.json").write_text(json.dumps({"rows": rows, "aggregates": aggregates}, indent=2))
         (tmp / "summary.md").write_text(markdown_table(rows))
+        (tmp / "table_by_env.md").write_text(table_by_env(rows))
         pictures = []
         if subgoals is not None:
             for r in runs:
@@ -471,7 +497,8 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite:
         p["picture"] = final(p["picture"])
     result = {"runs": len(runs), "summary": rows, "aggregates": aggregates,
               "figures": [final(f) for f, _ in figures + ablations] + [p["picture"] for p in pictures],
-              "tables": [final("summary.json"), final("summary.md")], "page": final("index.html")}
+              "tables": [final("summary.json"), final("summary.md"), final("table_by_env.md")],
+              "page": final("index.html")}
     if subgoals is not None:
         result["subgoal_pictures"] = pictures
     return result
