@@ -202,11 +202,22 @@ def iqm_ci(scores: np.ndarray, reps: int = 2000, seed: int = 0) -> tuple[float, 
     return float(point["x"][0]), float(ci["x"][0, 0]), float(ci["x"][1, 0])
 
 
+def paper_order(name: str) -> tuple[int, str]:
+    """Sort key of an env or algorithm label: the paper's order (maze, pick, bin, hollow, rope, kitchen;
+    PEAR-IRL, PEAR-BC, then the baselines), then by name."""
+    from pear.learn.algos import ALGOS
+
+    order = [*PAPER_SUCCESS, *ALGOS]
+    base = name.split("+")[0]
+    return (order.index(base) if base in order else len(order), name)
+
+
 def group(runs: list[Run]) -> dict[tuple[str, str], list[Run]]:
     out: dict[tuple[str, str], list[Run]] = {}
     for r in runs:
         out.setdefault((r.env, r.algo), []).append(r)
-    return {k: sorted(v, key=lambda r: r.seed) for k, v in sorted(out.items())}
+    keys = sorted(out, key=lambda k: (paper_order(k[0]), paper_order(k[1])))
+    return {k: sorted(out[k], key=lambda r: r.seed) for k in keys}
 
 
 def summary(runs: list[Run], key: str = "test_success") -> list[dict[str, Any]]:
@@ -292,7 +303,7 @@ def _thousands():
 #: the y axis of each curve's metric
 YLABELS = {"test_success": "test success rate (held-out configurations)",
            "train_success": "train success rate (training configurations)",
-           "nonstationarity": "subgoal distance after c steps (m)"}
+           "nonstationarity": "subgoal distance after c steps"}
 
 
 def _plot_groups(groups: list[tuple[str, list[Run]]], key: str, title: str, path: Path) -> Path | None:
@@ -414,11 +425,8 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
 def table_by_env(rows: list[dict[str, Any]]) -> str:
     """The paper's table layout: one line per env, per algorithm its test mean (min–max), train mean, the
     paper's number (†: train success) and minutes per run; envs and algorithms in the paper's order."""
-    from pear.learn.algos import ALGOS
-
-    order = {name: i for i, name in enumerate([*PAPER_SUCCESS, *ALGOS])}  # the paper's envs, then algorithms
-    algos = sorted(dict.fromkeys(r["algo"] for r in rows), key=lambda a: (order.get(a.split("+")[0], len(order)), a))
-    envs = sorted(dict.fromkeys(r["env"] for r in rows), key=lambda e: (order.get(e.split("+")[0], len(order)), e))
+    algos = sorted(dict.fromkeys(r["algo"] for r in rows), key=paper_order)
+    envs = sorted(dict.fromkeys(r["env"] for r in rows), key=paper_order)
     cell = {(r["env"], r["algo"]): r for r in rows}
     head = "| env | " + " | ".join(f"{a}: test mean (min–max) | train | paper | min/run" for a in algos) + " |"
     lines = [head, "|---|" + "---|---|---|---|" * len(algos)]
@@ -442,8 +450,9 @@ CAPTIONS = {
                     "over seeds, the last point the final evaluation (the paper's \"Success rate comparison\" "
                     "figure, which also shows mean and range over seeds).",
     "nonstationarity": "Mean distance between each subgoal the high level proposed and the achieved goal c steps "
-                       "later, on the test configurations, over training (the paper's \"Non-stationarity metric "
-                       "comparison\" figure).",
+                       "later, on the test configurations, over training, in the env's goal space (metres for the "
+                       "maze, the Fetch tasks and the rope's link positions; kitchen: joint and object positions) "
+                       "(the paper's \"Non-stationarity metric comparison\" figure).",
     "profiles": "Performance profiles (rliable): the fraction of runs, over every seed and env, whose final test "
                 "success exceeds tau, with stratified-bootstrap 95% bands; a curve above another is better "
                 "on more tasks.",
