@@ -395,7 +395,7 @@ def plot_profiles(runs: list[Run], out_dir: Path, key: str = "test_success") -> 
                                          xlabel=r"final test success rate $\tau$",
                                          ylabel=r"fraction of runs with score $> \tau$")
     from matplotlib.lines import Line2D
-    ax.legend(handles=[Line2D([], [], color=f"C{i % 10}", label=f"{a} ({len(v)} seeds x {v.shape[1]} envs)")
+    ax.legend(handles=[Line2D([], [], color=f"C{i % 10}", label=f"{a} ({len(v)} seed{'s' * (len(v) > 1)} x {v.shape[1]} envs)")
                        for i, (a, v) in enumerate(scores.items())], fontsize=8, loc="upper right")
     ax.set_title("performance profiles over all envs")
     path = out_dir / "performance_profiles.png"
