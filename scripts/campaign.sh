@@ -3,7 +3,7 @@
 #
 #   bash scripts/campaign.sh SUITE [REV]     e.g.  bash scripts/campaign.sh paper-table
 #
-# SUITE is one of the job lists below (paper-table, baselines, ablations); REV a commit (default HEAD). The
+# SUITE is one of the job lists below (paper-table, paper-table-attempts, baselines, ablations); REV a commit (default HEAD). The
 # commit is checked out in its own git worktree with its own .venv (edits in progress here cannot reach a
 # running job), demos are collected there with `pear collect` (100 train-split demos per env, seed 0, and
 # the sub-optimal files the ablations name), and the jobs run JOBS at a time (default 2, one torch thread
@@ -51,11 +51,18 @@ suite_ablations() {  # the paper's appendix ablations, maze first, one seed each
   done
 }
 
+suite_paper_table_attempts() {  # principled attempts where a paper-table cell falls short, seed 0 each
+  echo "bin pear-irl 0 psihigh0.2 - --set psi_high=0.2"  # a stronger GAIL term at the failing high level
+  echo "bin pear-irl 0 ilhighbc - --set il_high=bc"      # behaviour cloning at the high level, GAIL below
+  echo "hollow pear-irl 0 ilhighbc - --set il_high=bc"
+}
+
 case "$SUITE" in
   paper-table) list=suite_paper_table ;;
+  paper-table-attempts) list=suite_paper_table_attempts ;;
   baselines) list=suite_baselines ;;
   ablations) list=suite_ablations ;;
-  *) echo "error: unknown suite $SUITE (choose: paper-table, baselines, ablations)" >&2; exit 2 ;;
+  *) echo "error: unknown suite $SUITE (choose: paper-table, paper-table-attempts, baselines, ablations)" >&2; exit 2 ;;
 esac
 
 if [ ! -d "$WT" ]; then
