@@ -3,22 +3,23 @@
 #
 #   bash scripts/campaign.sh SUITE [REV]     e.g.  bash scripts/campaign.sh paper-table
 #
-# SUITE is one of the job lists below (paper-table, paper-table-attempts, baselines, ablations); REV a commit (default HEAD). The
-# commit is checked out in its own git worktree with its own .venv (edits in progress here cannot reach a
-# running job), demos are collected there with `pear collect` (100 train-split demos per env, seed 0, and
-# the sub-optimal files the ablations name), and the jobs run JOBS at a time (default 2, one torch thread
-# each; JOBS=1 gives the one job both threads). A job whose run folder holds a finished run is skipped, a
-# killed one is continued with --resume. As soon as a job finishes, its config.json, env.json,
-# metrics.jsonl and provenance.json are copied to results/SUITE/<algo>-<env>[-<variant>]-s<seed>/ of this
-# checkout and committed (that path only). Rerun the same command to continue after a kill or on a fresh
-# machine: harvested runs are skipped.
+# SUITE is one of the job lists below (paper-table, paper-table-attempts, paper-preset, baselines,
+# ablations); REV a commit (default HEAD). The commit is checked out in its own git worktree with its own
+# .venv (edits in progress here cannot reach a running job), demos are collected there with `pear collect`
+# (100 train-split demos per env, seed 0, and the sub-optimal files the ablations name), and the jobs run
+# JOBS at a time (default 2, one torch thread each; JOBS=1 gives the one job both threads), with --preset
+# cpu, but for the paper-preset suite: --preset paper, one job alone. A job whose run folder holds a
+# finished run is skipped, a killed one is continued with --resume. As soon as a job finishes, its
+# config.json, env.json, metrics.jsonl and provenance.json are copied to
+# results/SUITE/<algo>-<env>[-<variant>]-s<seed>/ of this checkout and committed (that path only). Rerun
+# the same command to continue after a kill or on a fresh machine: harvested runs are skipped.
 set -euo pipefail
 MAIN=$(cd "$(dirname "$0")/.." && pwd)
 SUITE=${1:?usage: campaign.sh SUITE [REV]}
 REV=$(git -C "$MAIN" rev-parse --verify "${2:-HEAD}^{commit}")
 WT=${CAMPAIGN_WORKTREE:-$MAIN/../campaign-${REV:0:12}}
 JOBS=${JOBS:-2}
-THREADS=$(( JOBS >= 2 ? 1 : 2 ))
+PRESET=cpu
 ENVS="pick maze bin hollow rope kitchen"
 
 # --- the suites: one job per line, "env algo seed variant demos [pear-train arguments]"; variant "-" for
@@ -57,13 +58,20 @@ suite_paper_table_attempts() {  # principled attempts where a paper-table cell f
   echo "hollow pear-irl 0 ilhighbc - --set il_high=bc"
 }
 
+suite_paper_preset() {  # the paper's own settings at the paper's length, one run alone on the machine
+  for algo in pear-irl pear-bc; do echo "pick $algo 0 - -"; done
+}
+
 case "$SUITE" in
   paper-table) list=suite_paper_table ;;
   paper-table-attempts) list=suite_paper_table_attempts ;;
+  paper-preset) list=suite_paper_preset; PRESET=paper; JOBS=1 ;;
   baselines) list=suite_baselines ;;
   ablations) list=suite_ablations ;;
-  *) echo "error: unknown suite $SUITE (choose: paper-table, paper-table-attempts, baselines, ablations)" >&2; exit 2 ;;
+  *) echo "error: unknown suite $SUITE (choose: paper-table, paper-table-attempts, paper-preset, baselines, ablations)" >&2
+     exit 2 ;;
 esac
+THREADS=$(( JOBS >= 2 ? 1 : 2 ))
 
 if [ ! -d "$WT" ]; then
   git -C "$MAIN" worktree add --detach "$WT" "$REV"
@@ -95,7 +103,7 @@ run_job() {  # env algo seed variant demos [pear-train arguments]
   finished "$dest" && return 0
   if ! finished "$src"; then
     local resume=(); [ -f "$src/checkpoint.pt" ] && resume=(--resume)
-    .venv/bin/pear train --algo "$algo" --env "$env" --seed "$seed" --preset cpu --demos "data/${demos}_demos.h5" \
+    .venv/bin/pear train --algo "$algo" --env "$env" --seed "$seed" --preset "$PRESET" --demos "data/${demos}_demos.h5" \
       --set "threads=$THREADS" --out "$src" "${resume[@]}" "$@" < /dev/null > "runs/$SUITE/$name.log" 2>&1 || {
         echo "$name: failed (see $WT/runs/$SUITE/$name.log)" >&2; return 1; }
   fi
@@ -113,6 +121,6 @@ run_job() {  # env algo seed variant demos [pear-train arguments]
 }
 
 export -f run_job finished
-export MAIN SUITE REV WT THREADS
+export MAIN SUITE REV WT THREADS PRESET
 mkdir -p "runs/$SUITE"
 $list | xargs -P "$JOBS" -L 1 bash -c 'run_job "$@"' _
