@@ -72,6 +72,7 @@ case "$SUITE" in
      exit 2 ;;
 esac
 THREADS=$(( JOBS >= 2 ? 1 : 2 ))
+if [ -n "${CAMPAIGN_LIST:-}" ]; then $list; exit 0; fi  # the jobs only, one per line (the tests check them)
 
 if [ ! -d "$WT" ]; then
   git -C "$MAIN" worktree add --detach "$WT" "$REV"
