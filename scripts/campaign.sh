@@ -13,6 +13,7 @@
 # config.json, env.json, metrics.jsonl and provenance.json are copied to
 # results/SUITE/<algo>-<env>[-<variant>]-s<seed>/ of this checkout and committed (that path only). Rerun
 # the same command to continue after a kill or on a fresh machine: harvested runs are skipped.
+{  # read whole before it runs: an edit of this file cannot reach a running campaign
 set -euo pipefail
 MAIN=$(cd "$(dirname "$0")/.." && pwd)
 SUITE=${1:?usage: campaign.sh SUITE [REV]}
@@ -125,3 +126,5 @@ export -f run_job finished
 export MAIN SUITE REV WT THREADS PRESET
 mkdir -p "runs/$SUITE"
 $list | xargs -P "$JOBS" -L 1 bash -c 'run_job "$@"' _
+exit
+}
