@@ -57,6 +57,9 @@ suite_paper_table_attempts() {  # principled attempts where a paper-table cell f
   echo "bin pear-irl 0 psihigh0.2 - --set psi_high=0.2"  # a stronger GAIL term at the failing high level
   echo "bin pear-irl 0 ilhighbc - --set il_high=bc"      # behaviour cloning at the high level, GAIL below
   echo "hollow pear-irl 0 ilhighbc - --set il_high=bc"
+  # the low level fails on rope and kitchen: is it the step budget? (the most a run alone may take)
+  echo "rope pear-bc 0 steps100k - --set steps=100000 --set eval_every=10000"
+  echo "kitchen pear-bc 0 steps400k - --set steps=400000 --set eval_every=40000"
 }
 
 suite_paper_preset() {  # the paper's own settings at the paper's length, one run alone on the machine
