@@ -18,6 +18,7 @@ Gymnasium-Robotics); ``truncated`` becomes True after ``horizon`` steps.
 
 from __future__ import annotations
 
+import functools
 import zlib
 from typing import Any, ClassVar, Hashable
 
@@ -262,7 +263,7 @@ class PearGoalEnv(gym.Env):
         cam = mujoco.MjvCamera()
         for key, value in self._camera().items():
             setattr(cam, key, value)
-        hidden = self._arm_geoms() if self.render_hide_arm else np.zeros(0, dtype=int)
+        hidden = self._arm_geoms if self.render_hide_arm else np.zeros(0, dtype=int)
         alpha = self.model.geom_rgba[hidden, 3].copy()
         self.model.geom_rgba[hidden, 3] = 0.0
         try:
@@ -281,6 +282,7 @@ class PearGoalEnv(gym.Env):
             scene.ngeom += 1
         return self._renderer.render()
 
+    @functools.cached_property
     def _arm_geoms(self) -> np.ndarray:
         """Geoms that ``render_hide_arm`` hides: the robot's, fingers included (bodies named ``robot0:...``);
         a picture marks where the gripper starts instead."""
