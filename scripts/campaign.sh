@@ -31,9 +31,9 @@ suite_paper_table() {  # seed-major, so every cell gets a first seed early
   done; done; done
 }
 
-BASELINES="rpl hac raps hier-neg hier dac flat bc"
-suite_baselines() {  # the paper's comparison: 3 seeds on pick and maze, 1 on the others
-  for seed in 0 1 2; do for env in maze pick; do for algo in $BASELINES; do
+BASELINES="bc rpl hac raps dac hier hier-neg flat"  # plain BC first: the floor every other is read against
+suite_baselines() {  # the paper's comparison: 3 seeds on pick and maze, 1 on the others; seed-major
+  for seed in 0 1 2; do for env in pick maze; do for algo in $BASELINES; do
     echo "$env $algo $seed - -"
   done; done; done
   for env in bin hollow rope kitchen; do for algo in $BASELINES; do
