@@ -444,6 +444,28 @@ def table_by_env(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def table_algo_by_env(rows: list[dict[str, Any]]) -> str:
+    """The comparison layout, narrow enough for many algorithms: one line per algorithm, one column per
+    env, each cell the test mean (min–max) over n seeds and the paper's number in brackets (†: train)."""
+    algos = sorted(dict.fromkeys(r["algo"] for r in rows), key=paper_order)
+    envs = sorted(dict.fromkeys(r["env"] for r in rows), key=paper_order)
+    cell = {(r["env"], r["algo"]): r for r in rows}
+    lines = ["| algo | " + " | ".join(envs) + " |", "|---|" + "---|" * len(envs)]
+    for a in algos:
+        parts = []
+        for env in envs:
+            r = cell.get((env, a))
+            if r is None:
+                parts.append("–")
+                continue
+            spread = f" ({r['min']:.2f}–{r['max']:.2f}) ×{r['n']}" if r["n"] > 1 else " ×1"
+            paper = "" if r.get("paper") is None else \
+                f" [{r['paper']:.2f}{' †' if r.get('paper_protocol') == 'train' else ''}]"
+            parts.append(f"{r['mean']:.2f}{spread}{paper}")
+        lines.append(f"| {a} | " + " | ".join(parts) + " |")
+    return "\n".join(lines) + "\n"
+
+
 #: what each figure of the report shows, and which of the paper's figures it corresponds to
 CAPTIONS = {
     "test_success": "Success rate on held-out test configurations over training: mean line and min-max band "
@@ -492,6 +514,7 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite:
         (tmp / "summary.json").write_text(json.dumps({"rows": rows, "aggregates": aggregates}, indent=2))
         (tmp / "summary.md").write_text(markdown_table(rows))
         (tmp / "table_by_env.md").write_text(table_by_env(rows))
+        (tmp / "table_algo_by_env.md").write_text(table_algo_by_env(rows))
         pictures = []
         if subgoals is not None:
             for r in runs:
@@ -506,7 +529,8 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite:
         p["picture"] = final(p["picture"])
     result = {"runs": len(runs), "summary": rows, "aggregates": aggregates,
               "figures": [final(f) for f, _ in figures + ablations] + [p["picture"] for p in pictures],
-              "tables": [final("summary.json"), final("summary.md"), final("table_by_env.md")],
+              "tables": [final("summary.json"), final("summary.md"), final("table_by_env.md"),
+                         final("table_algo_by_env.md")],
               "page": final("index.html")}
     if subgoals is not None:
         result["subgoal_pictures"] = pictures
