@@ -60,6 +60,7 @@ suite_paper_table_attempts() {  # principled attempts where a paper-table cell f
   # the low level fails on rope and kitchen: is it the step budget? (the most a run alone may take)
   echo "rope pear-bc 0 steps100k - --set steps=100000 --set eval_every=10000"
   echo "kitchen pear-bc 0 steps400k - --set steps=400000 --set eval_every=40000"
+  for seed in 1 2; do echo "bin pear-irl $seed ilhighbc - --set il_high=bc"; done  # seed 0 gained: is it the seed?
 }
 
 suite_paper_preset() {  # the paper's own settings at the paper's length, one run alone on the machine
