@@ -317,7 +317,9 @@ def _plot_groups(groups: list[tuple[str, list[Run]]], key: str, title: str, path
             continue
         # ten colours, then the next line style: ablation figures can hold many variants
         style = ("-", "--", ":", "-.")[(i // 10) % 4]
-        line, = ax.plot(steps, vals.mean(0), color=f"C{i % 10}", linestyle=style, label=f"{label} (n={len(members)})")
+        # the end value in the legend: curves that coincide (several methods at 0) stay readable there
+        line, = ax.plot(steps, vals.mean(0), color=f"C{i % 10}", linestyle=style,
+                        label=f"{label} (n={len(members)}, end {vals.mean(0)[-1]:.2f})")
         ax.fill_between(steps, vals.min(0), vals.max(0), color=line.get_color(), alpha=0.2)
         drawn += 1
     if not drawn:
@@ -469,8 +471,9 @@ def table_algo_by_env(rows: list[dict[str, Any]]) -> str:
 #: what each figure of the report shows, and which of the paper's figures it corresponds to
 CAPTIONS = {
     "test_success": "Success rate on held-out test configurations over training: mean line and min-max band "
-                    "over seeds, the last point the final evaluation (the paper's \"Success rate comparison\" "
-                    "figure, which also shows mean and range over seeds).",
+                    "over seeds, the last point the final evaluation, the legend each curve's seeds and end "
+                    "value (the paper's \"Success rate comparison\" figure, which also shows mean and range "
+                    "over seeds).",
     "nonstationarity": "Mean distance between each subgoal the high level proposed and the achieved goal c steps "
                        "later, on the test configurations, over training, in the env's goal space (metres for the "
                        "maze, the Fetch tasks and the rope's link positions; kitchen: joint and object positions) "
