@@ -89,6 +89,8 @@ for env in $ENVS; do
   [ -f "data/${env}_demos.h5" ] || .venv/bin/pear collect --env "$env" --episodes 100 --seed 0 --out "data/${env}_demos.h5"
 done
 if [ "$SUITE" = ablations ]; then  # sub-optimal demos: a share of the episodes with noisy expert actions
+  .venv/bin/pear collect --help | grep -q -- --noisy-share || {
+    echo "error: the ablations need a revision whose collect has --noisy-share (${REV:0:12} has not)" >&2; exit 2; }
   for env in maze pick; do for f in 25 50; do
     [ -f "data/${env}_noisy${f}_demos.h5" ] || .venv/bin/pear collect --env "$env" --episodes 100 --seed 0 \
       --noisy-share "0.$f" --noise-std 0.3 --out "data/${env}_noisy${f}_demos.h5"
