@@ -37,8 +37,8 @@ def report(
     non-stationarity per env, rliable's performance profiles over envs and one figure per ablation axis;
     write summary.json / summary.md (final success mean, range, IQM with a 95% stratified-bootstrap CI,
     train success, the paper's number, minutes per run), table_by_env.md (the paper's layout: a line per
-    env), table_algo_by_env.md (a line per algorithm, a column per env) and index.html, a page with every table and
-    figure and where each run came from; with --subgoals, a picture per run of the subgoals its high
+    env), table_algo_by_env.md (a line per algorithm, a column per env) and index.html, a page with every
+    table and figure and where each run came from; with --subgoals, a picture per run of the subgoals its high
     level proposes at the start, middle and end of training (the paper's subgoal-evolution figure). The
     --out folder appears only when complete."""
     offscreen_gl()

@@ -14,7 +14,8 @@ import pytest
 
 from pear.errors import UsageError
 from pear.learn.presets import resolve
-from pear.workflows.report import find_runs, iqm, iqm_ci, markdown_table, summary, table_algo_by_env, table_by_env, task_aggregates
+from pear.workflows.report import (find_runs, iqm, iqm_ci, markdown_table, summary, table_algo_by_env, table_by_env,
+                                   task_aggregates)
 from pear_cli.app import run
 
 

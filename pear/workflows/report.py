@@ -318,8 +318,9 @@ def _plot_groups(groups: list[tuple[str, list[Run]]], key: str, title: str, path
         # ten colours, then the next line style: ablation figures can hold many variants
         style = ("-", "--", ":", "-.")[(i // 10) % 4]
         # the end value in the legend: curves that coincide (several methods at 0) stay readable there
-        line, = ax.plot(steps, vals.mean(0), color=f"C{i % 10}", linestyle=style,
-                        label=f"{label} (n={len(members)}, end {vals.mean(0)[-1]:.2f})")
+        mean = vals.mean(0)
+        line, = ax.plot(steps, mean, color=f"C{i % 10}", linestyle=style,
+                        label=f"{label} (n={len(members)}, end {mean[-1]:.2f})")
         ax.fill_between(steps, vals.min(0), vals.max(0), color=line.get_color(), alpha=0.2)
         drawn += 1
     if not drawn:
@@ -410,13 +411,25 @@ def _num(v: float | None, fmt: str = ".2f") -> str:
     return "–" if v is None or not np.isfinite(v) else format(v, fmt)
 
 
+def _paper_text(r: dict[str, Any]) -> str:
+    """A row's paper number, † where the paper's is train success; – where the paper has none."""
+    return _num(r.get("paper")) + (" †" if r.get("paper") is not None and r.get("paper_protocol") == "train" else "")
+
+
+def _grid(rows: list[dict[str, Any]]) -> tuple[list[str], list[str], dict[tuple[str, str], dict[str, Any]]]:
+    """The algorithms and envs of the summary rows in the paper's order, and each (env, algo) row."""
+    algos = sorted(dict.fromkeys(r["algo"] for r in rows), key=paper_order)
+    envs = sorted(dict.fromkeys(r["env"] for r in rows), key=paper_order)
+    return algos, envs, {(r["env"], r["algo"]): r for r in rows}
+
+
 def markdown_table(rows: list[dict[str, Any]]) -> str:
     """The final-success table: test mean (min–max) and IQM over seeds, train mean, the paper's number (†:
     the paper's is train success), env steps and minutes per run (mean; max)."""
     lines = ["| env | algo | seeds | test mean (min–max) | IQM [95% CI] | train mean | paper | env steps | min/run (max) |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        paper = _num(r.get("paper")) + (" †" if r.get("paper") is not None and r.get("paper_protocol") == "train" else "")
+        paper = _paper_text(r)
         minutes = f"{_num(r.get('wall_time_s', np.nan) / 60, '.1f')} ({_num(r.get('wall_time_max_s', np.nan) / 60, '.1f')})"
         lines.append(f"| {r['env']} | {r['algo']} | {r['n']} | {r['mean']:.2f} ({r['min']:.2f}–{r['max']:.2f}) | "
                      f"{r['iqm']:.2f} [{r['iqm_ci95'][0]:.2f}, {r['iqm_ci95'][1]:.2f}] | {_num(r.get('train_mean'))} | "
@@ -427,9 +440,7 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
 def table_by_env(rows: list[dict[str, Any]]) -> str:
     """The paper's table layout: one line per env, per algorithm its test mean (min–max), train mean, the
     paper's number (†: train success) and minutes per run; envs and algorithms in the paper's order."""
-    algos = sorted(dict.fromkeys(r["algo"] for r in rows), key=paper_order)
-    envs = sorted(dict.fromkeys(r["env"] for r in rows), key=paper_order)
-    cell = {(r["env"], r["algo"]): r for r in rows}
+    algos, envs, cell = _grid(rows)
     head = "| env | " + " | ".join(f"{a}: test mean (min–max) | train | paper | min/run" for a in algos) + " |"
     lines = [head, "|---|" + "---|---|---|---|" * len(algos)]
     for env in envs:
@@ -439,9 +450,8 @@ def table_by_env(rows: list[dict[str, Any]]) -> str:
             if r is None:
                 parts.append("– | – | – | –")
                 continue
-            paper = _num(r.get("paper")) + (" †" if r.get("paper") is not None and r.get("paper_protocol") == "train" else "")
             parts.append(f"{r['mean']:.2f} ({r['min']:.2f}–{r['max']:.2f}), n={r['n']} | {_num(r.get('train_mean'))} | "
-                         f"{paper} | {_num(r.get('wall_time_s', np.nan) / 60, '.1f')}")
+                         f"{_paper_text(r)} | {_num(r.get('wall_time_s', np.nan) / 60, '.1f')}")
         lines.append(f"| {env} | " + " | ".join(parts) + " |")
     return "\n".join(lines) + "\n"
 
@@ -449,9 +459,7 @@ def table_by_env(rows: list[dict[str, Any]]) -> str:
 def table_algo_by_env(rows: list[dict[str, Any]]) -> str:
     """The comparison layout, narrow enough for many algorithms: one line per algorithm, one column per
     env, each cell the test mean (min–max) over n seeds and the paper's number in brackets (†: train)."""
-    algos = sorted(dict.fromkeys(r["algo"] for r in rows), key=paper_order)
-    envs = sorted(dict.fromkeys(r["env"] for r in rows), key=paper_order)
-    cell = {(r["env"], r["algo"]): r for r in rows}
+    algos, envs, cell = _grid(rows)
     lines = ["| algo | " + " | ".join(envs) + " |", "|---|" + "---|" * len(envs)]
     for a in algos:
         parts = []
@@ -461,8 +469,7 @@ def table_algo_by_env(rows: list[dict[str, Any]]) -> str:
                 parts.append("–")
                 continue
             spread = f" ({r['min']:.2f}–{r['max']:.2f}) ×{r['n']}" if r["n"] > 1 else " ×1"
-            paper = "" if r.get("paper") is None else \
-                f" [{r['paper']:.2f}{' †' if r.get('paper_protocol') == 'train' else ''}]"
+            paper = "" if r.get("paper") is None else f" [{_paper_text(r)}]"
             parts.append(f"{r['mean']:.2f}{spread}{paper}")
         lines.append(f"| {a} | " + " | ".join(parts) + " |")
     return "\n".join(lines) + "\n"
