@@ -32,13 +32,11 @@ suite_paper_table() {  # seed-major, so every cell gets a first seed early
 }
 
 BASELINES="bc rpl hac raps dac hier hier-neg flat"  # plain BC first: the floor every other is read against
-suite_baselines() {  # the paper's comparison: 3 seeds on pick and maze, 1 on the others; seed-major
-  for seed in 0 1 2; do for env in pick maze; do for algo in $BASELINES; do
-    echo "$env $algo $seed - -"
+suite_baselines() {  # the paper's comparison: 3 seeds on pick and maze, 1 on the others; seed-major,
+  for seed in 0 1 2; do for env in $ENVS; do for algo in $BASELINES; do  # so every env gets a seed early
+    case "$env/$seed" in pick/*|maze/*|*/0) ;; *) continue ;; esac
+    [ "$algo/$env" = raps/rope ] || echo "$env $algo $seed - -"  # the rope has no primitives
   done; done; done
-  for env in bin hollow rope kitchen; do for algo in $BASELINES; do
-    [ "$algo/$env" = raps/rope ] || echo "$env $algo 0 - -"  # the rope has no primitives
-  done; done
 }
 
 suite_ablations() {  # the paper's appendix ablations, maze first, one seed each
