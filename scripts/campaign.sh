@@ -6,13 +6,13 @@
 # SUITE is one of the job lists below (paper-table, paper-table-attempts, paper-preset, baselines,
 # ablations); REV a commit (default HEAD). The commit is checked out in its own git worktree with its own
 # .venv (edits in progress here cannot reach a running job), demos are collected there with `pear collect`
-# (100 train-split demos per env, seed 0, and the sub-optimal files the ablations name), and the jobs run
-# JOBS at a time (default 2, one torch thread each; JOBS=1 gives the one job both threads), with --preset
-# cpu, but for the paper-preset suite: --preset paper, one job alone. A job whose run folder holds a
-# finished run is skipped, a killed one is continued with --resume. As soon as a job finishes, its
+# (100 train-split demos per env the suite trains on, seed 0, and the sub-optimal files the ablations name),
+# and the jobs run JOBS at a time (default 2, one torch thread each; JOBS=1 gives the one job both threads),
+# with --preset cpu, but for the paper-preset suite: --preset paper, one job alone. A job whose run folder
+# holds a finished run is skipped, a killed one is continued with --resume. As soon as a job finishes, its
 # config.json, env.json, metrics.jsonl and provenance.json are copied to
-# results/SUITE/<algo>-<env>[-<variant>]-s<seed>/ of this checkout and committed (that path only). Rerun
-# the same command to continue after a kill or on a fresh machine: harvested runs are skipped.
+# results/SUITE/<algo>-<env>[-<variant>]-s<seed>/ of this checkout and committed (that path only). Rerun the
+# same command to continue after a kill or on a fresh machine: harvested runs are skipped.
 {  # read whole before it runs: an edit of this file cannot reach a running campaign
 set -euo pipefail
 MAIN=$(cd "$(dirname "$0")/.." && pwd)
@@ -83,7 +83,7 @@ fi
 [ "$(git -C "$WT" rev-parse HEAD)" = "$REV" ] || { echo "error: $WT is not at $REV" >&2; exit 2; }
 [ -x "$WT/.venv/bin/pear" ] || (cd "$WT" && bash scripts/install.sh --no-demo)
 cd "$WT"
-for env in $ENVS; do
+for env in $($list | awk '{print $1}' | sort -u); do  # only the envs the suite's jobs train on
   [ -f "data/${env}_demos.h5" ] || .venv/bin/pear collect --env "$env" --episodes 100 --seed 0 --out "data/${env}_demos.h5"
 done
 if [ "$SUITE" = ablations ]; then  # sub-optimal demos: a share of the episodes with noisy expert actions
