@@ -49,6 +49,8 @@ suite_ablations() {  # the paper's appendix ablations, maze first, one seed each
     for n in 10 30; do echo "$env pear-irl 0 demos$n - --set n_demos=$n"; done
     for f in 25 50; do echo "$env pear-irl 0 noisy$f ${env}_noisy$f"; done
   done
+  # a second seed where seed 0's effect lies within the preset's seed spread
+  for algo in pear-irl-no-margin pear-bc-no-margin pear-rpl hac-demos her-bc; do echo "maze $algo 1 - -"; done
 }
 
 suite_paper_table_attempts() {  # principled attempts where a paper-table cell falls short, seed 0 each
