@@ -39,7 +39,7 @@ suite_baselines() {  # the paper's comparison: 3 seeds on pick and maze, 1 on th
   done; done; done
 }
 
-suite_ablations() {  # the paper's appendix ablations, maze first, one seed each
+suite_ablations() {  # the paper's appendix ablations, maze first, one seed each (a second at the end)
   for env in maze pick; do
     for algo in pear-irl-no-margin pear-bc-no-margin pear-rpl hac-demos hbc her-bc; do echo "$env $algo 0 - -"; done
     for q in -5 -10 -13 -14; do echo "$env pear-irl 0 qthresh$q - --set q_thresh=$q --set relabel_normalize=false"; done
