@@ -19,12 +19,12 @@ from pear.workflows.report import (find_runs, iqm, iqm_ci, markdown_table, summa
 from pear_cli.app import run
 
 
-def make_run(root, env, algo, seed, finals):
+def make_run(root, env, algo, seed, finals, preset="cpu"):
     """A run folder as `pear train` writes one: the preset's resolved config (where the env has one)."""
-    d = root / f"{env}-{algo}-s{seed}"
+    d = root / f"{env}-{algo}-s{seed}" if preset == "cpu" else root / f"{env}-{algo}-{preset}-s{seed}"
     d.mkdir(parents=True)
     try:
-        cfg = json.loads(resolve(algo, env, "cpu").to_json())
+        cfg = json.loads(resolve(algo, env, preset).to_json())
     except UsageError:  # an env variant name (maze_fixed): the report labels it from env.json
         cfg = {"env": env, "algo": algo}
     (d / "config.json").write_text(json.dumps({**cfg, "seed": seed}))
@@ -105,6 +105,16 @@ def test_runs_that_change_the_preset_are_separate_curves(tmp_path):
     rows = {r["algo"]: r for r in summary(find_runs([tmp_path / "runs"]))}
     assert set(rows) == {"pear-irl", "pear-irl+il_high=bc+steps=20000"}
     assert rows["pear-irl"]["n"] == 2
+
+
+def test_another_presets_runs_are_a_variant_with_the_papers_number(tmp_path):
+    """A `--preset paper` run is never pooled with the cpu preset's seeds; its row still has the paper's number."""
+    make_run(tmp_path / "runs", "pick", "pear-irl", 0, [0.1, 0.2])
+    make_run(tmp_path / "runs", "pick", "pear-irl", 0, [0.3, 0.8], preset="paper")
+    rows = {r["algo"]: r for r in summary(find_runs([tmp_path / "runs"]))}
+    assert set(rows) == {"pear-irl", "pear-irl+preset=paper"}
+    assert rows["pear-irl+preset=paper"]["mean"] == pytest.approx(0.8)
+    assert rows["pear-irl+preset=paper"]["paper"] == rows["pear-irl"]["paper"] == 0.92
 
 
 def test_a_field_missing_from_an_older_config_is_its_default_not_the_presets(tmp_path):

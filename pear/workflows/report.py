@@ -139,6 +139,9 @@ def algo_label(cfg: dict[str, Any], source: Path | str = CONFIG) -> str:
         return algo
     shown = lambda v: list(v) if isinstance(v, tuple) else v  # noqa: E731 (labels keep the JSON spelling)
     diffs = [f"{k}={shown(run[k])}" for k in sorted(run) if k not in NOT_VARIANT and run[k] != base[k]]
+    default_preset = TrainConfig().flat()["preset"]
+    if run["preset"] != default_preset:  # another preset's run is a variant of the default preset's, never its seed
+        diffs.insert(0, f"preset={run['preset']}")
     return "+".join([algo, *diffs])
 
 
@@ -178,8 +181,9 @@ PAPER_TRAIN_PROTOCOL = frozenset({"bin", "kitchen"})
 
 def paper_success(env: str, algo: str) -> float | None:
     """The paper's number for a summary row: only the preset itself on the env as the paper ran it (a
-    variant label such as ``maze+obs_mode=ego`` or ``pear-irl+steps=1000`` has none)."""
-    return PAPER_SUCCESS.get(env, {}).get(algo)
+    variant label such as ``maze+obs_mode=ego`` or ``pear-irl+steps=1000`` has none; ``pear-irl+preset=paper``,
+    the paper's own settings, has the paper's)."""
+    return PAPER_SUCCESS.get(env, {}).get(algo.removesuffix("+preset=paper"))
 
 
 def iqm(values: np.ndarray) -> float:
