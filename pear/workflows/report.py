@@ -139,8 +139,7 @@ def algo_label(cfg: dict[str, Any], source: Path | str = CONFIG) -> str:
         return algo
     shown = lambda v: list(v) if isinstance(v, tuple) else v  # noqa: E731 (labels keep the JSON spelling)
     diffs = [f"{k}={shown(run[k])}" for k in sorted(run) if k not in NOT_VARIANT and run[k] != base[k]]
-    default_preset = TrainConfig().flat()["preset"]
-    if run["preset"] != default_preset:  # another preset's run is a variant of the default preset's, never its seed
+    if run["preset"] != TrainConfig.preset:  # another preset's run is a variant of the default preset's, never its seed
         diffs.insert(0, f"preset={run['preset']}")
     return "+".join([algo, *diffs])
 
