@@ -3,9 +3,9 @@
 #
 #   bash scripts/campaign.sh SUITE [REV]     e.g.  bash scripts/campaign.sh paper-table
 #
-# SUITE is one of the job lists below (paper-table, paper-table-attempts, paper-preset, baselines,
-# ablations); REV a commit (default HEAD). The commit is checked out in its own git worktree with its own
-# .venv (edits in progress here cannot reach a running job), demos are collected there with `pear collect`
+# SUITE is one of the job lists below (paper-table, paper-table-attempts, paper-preset, preset-pairs,
+# baselines, ablations); REV a commit (default HEAD). The commit is checked out in its own git worktree with
+# its own .venv (edits in progress here cannot reach a running job), demos are collected there with `pear collect`
 # (100 train-split demos per env the suite trains on, seed 0, and the sub-optimal files the ablations name),
 # and the jobs run JOBS at a time (default 2, one torch thread each; JOBS=1 gives the one job both threads),
 # with --preset cpu, but for the paper-preset suite: --preset paper, one job alone. A job whose run folder
@@ -67,13 +67,18 @@ suite_paper_preset() {  # the paper's own settings at the paper's length, one ru
   for algo in pear-irl pear-bc; do echo "pick $algo 0 - -"; done
 }
 
+suite_preset_pairs() {  # what the cpu preset gives up on pick against the paper preset: first its budget
+  for seed in 0 1 2; do echo "pick pear-irl $seed steps110k - --set steps=110000 --set eval_every=10000"; done
+}
+
 case "$SUITE" in
   paper-table) list=suite_paper_table ;;
   paper-table-attempts) list=suite_paper_table_attempts ;;
   paper-preset) list=suite_paper_preset; PRESET=paper; JOBS=1 ;;
+  preset-pairs) list=suite_preset_pairs ;;
   baselines) list=suite_baselines ;;
   ablations) list=suite_ablations ;;
-  *) echo "error: unknown suite $SUITE (choose: paper-table, paper-table-attempts, paper-preset, baselines, ablations)" >&2
+  *) echo "error: unknown suite $SUITE (choose: paper-table, paper-table-attempts, paper-preset, preset-pairs, baselines, ablations)" >&2
      exit 2 ;;
 esac
 THREADS=$(( JOBS >= 2 ? 1 : 2 ))
