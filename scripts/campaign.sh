@@ -67,8 +67,18 @@ suite_paper_preset() {  # the paper's own settings at the paper's length, one ru
   for algo in pear-irl pear-bc; do echo "pick $algo 0 - -"; done
 }
 
-suite_preset_pairs() {  # what the cpu preset gives up on pick against the paper preset: first its budget
-  for seed in 0 1 2; do echo "pick pear-irl $seed steps110k - --set steps=110000 --set eval_every=10000"; done
+suite_preset_pairs() {  # what the cpu preset gives up on pick against the paper preset: first its budget,
+  local long="--set steps=110000 --set eval_every=10000"  # then one group of the paper's values at a time
+  for seed in 0 1 2; do echo "pick pear-irl $seed steps110k - $long"; done
+  echo "pick pear-irl 0 paperactorloss - $long --set rl_scale=0.001 --set q_normalize=false --set action_l2=0.001 --set psi=0.005"
+  echo "pick pear-irl 0 paperbatch - $long --set batch_size=1024 --set expert_fraction=0.125"
+  echo "pick pear-irl 0 paperupdates - $long --set updates_per_episode=10"
+  echo "pick pear-irl 0 paperdiscount - $long --set gamma=0.99 --set tau=0.2"
+  echo "pick pear-irl 0 paperonline - $long --set actor_avg=0"
+  echo "pick pear-irl 0 papergan - $long --set gan_beta1=0.9"
+  echo "pick pear-irl 0 papernorm - $long --set norm_inputs=all"
+  echo "pick pear-irl 0 papernocap - $long --set relabel_window=-1"
+  echo "pick pear-irl 0 papernets - $long --set hidden=512,512,512"  # the slowest, last
 }
 
 case "$SUITE" in
