@@ -5,12 +5,12 @@
 #
 # SUITE is one of the job lists below (paper-table, paper-table-attempts, paper-preset, preset-pairs,
 # baselines, ablations); REV a commit (default HEAD). The commit is checked out in its own git worktree with
-# its own .venv (edits in progress here cannot reach a running job), demos are collected there with `pear collect`
-# (100 train-split demos per env the suite trains on, seed 0, and the sub-optimal files the ablations name),
-# and the jobs run JOBS at a time (default 2, one torch thread each; JOBS=1 gives the one job both threads),
-# with --preset cpu, but for the paper-preset suite: --preset paper, one job alone. A job whose run folder
-# holds a finished run is skipped, a killed one is continued with --resume. As soon as a job finishes, its
-# config.json, env.json, metrics.jsonl and provenance.json are copied to
+# its own .venv (edits in progress here cannot reach a running job), demos are collected there with
+# `pear collect` (100 train-split demos per env the suite trains on, seed 0, and the sub-optimal files the
+# ablations name), and the jobs run JOBS at a time (default 2, one torch thread each; JOBS=1 gives the one
+# job both threads), with --preset cpu, but for the paper-preset suite: --preset paper, one job alone. A
+# job whose run folder holds a finished run is skipped, a killed one is continued with --resume. As soon as
+# a job finishes, its config.json, env.json, metrics.jsonl and provenance.json are copied to
 # results/SUITE/<algo>-<env>[-<variant>]-s<seed>/ of this checkout and committed (that path only). Rerun the
 # same command to continue after a kill or on a fresh machine: harvested runs are skipped.
 {  # read whole before it runs: an edit of this file cannot reach a running campaign
@@ -70,15 +70,16 @@ suite_paper_preset() {  # the paper's own settings at the paper's length, one ru
 suite_preset_pairs() {  # what the cpu preset gives up on pick against the paper preset: first its budget,
   local long="--set steps=110000 --set eval_every=10000"  # then one group of the paper's values at a time
   for seed in 0 1 2; do echo "pick pear-irl $seed steps110k - $long"; done
-  echo "pick pear-irl 0 paperactorloss - $long --set rl_scale=0.001 --set q_normalize=false --set action_l2=0.001 --set psi=0.005"
-  echo "pick pear-irl 0 paperbatch - $long --set batch_size=1024 --set expert_fraction=0.125"
-  echo "pick pear-irl 0 paperupdates - $long --set updates_per_episode=10"
-  echo "pick pear-irl 0 paperdiscount - $long --set gamma=0.99 --set tau=0.2"
-  echo "pick pear-irl 0 paperonline - $long --set actor_avg=0"
-  echo "pick pear-irl 0 papergan - $long --set gan_beta1=0.9"
-  echo "pick pear-irl 0 papernorm - $long --set norm_inputs=all"
-  echo "pick pear-irl 0 papernocap - $long --set relabel_window=-1"
-  echo "pick pear-irl 0 papernets - $long --set hidden=512,512,512"  # the slowest, last
+  pair() { echo "pick pear-irl 0 $1 - $long ${*:2}"; }  # variant name, then the paper's values
+  pair paperactorloss --set rl_scale=0.001 --set q_normalize=false --set action_l2=0.001 --set psi=0.005
+  pair paperbatch --set batch_size=1024 --set expert_fraction=0.125
+  pair paperupdates --set updates_per_episode=10
+  pair paperdiscount --set gamma=0.99 --set tau=0.2
+  pair paperonline --set actor_avg=0
+  pair papergan --set gan_beta1=0.9
+  pair papernorm --set norm_inputs=all
+  pair papernocap --set relabel_window=-1
+  pair papernets --set hidden=512,512,512  # the slowest, last
 }
 
 case "$SUITE" in
