@@ -79,6 +79,8 @@ suite_preset_pairs() {  # what the cpu preset gives up on pick against the paper
   pair papergan --set gan_beta1=0.9
   pair papernorm --set norm_inputs=all
   pair papernocap --set relabel_window=-1
+  for seed in 1 2; do  # seed 0 of this pair ended outside the steps110k seeds' range: is it the seed?
+    echo "pick pear-irl $seed paperupdates - $long --set updates_per_episode=10"; done
   pair papernets --set hidden=512,512,512  # the slowest, last
 }
 
