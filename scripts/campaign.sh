@@ -70,18 +70,18 @@ suite_paper_preset() {  # the paper's own settings at the paper's length, one ru
 suite_preset_pairs() {  # what the cpu preset gives up on pick against the paper preset: first its budget,
   local long="--set steps=110000 --set eval_every=10000"  # then one group of the paper's values at a time
   for seed in 0 1 2; do echo "pick pear-irl $seed steps110k - $long"; done
-  pair() { echo "pick pear-irl 0 $1 - $long ${*:2}"; }  # variant name, then the paper's values
-  pair paperactorloss --set rl_scale=0.001 --set q_normalize=false --set action_l2=0.001 --set psi=0.005
-  pair paperbatch --set batch_size=1024 --set expert_fraction=0.125
-  pair paperupdates --set updates_per_episode=10
-  pair paperdiscount --set gamma=0.99 --set tau=0.2
-  pair paperonline --set actor_avg=0
-  pair papergan --set gan_beta1=0.9
-  pair papernorm --set norm_inputs=all
-  pair papernocap --set relabel_window=-1
-  for seed in 1 2; do  # seed 0 of this pair ended outside the steps110k seeds' range: is it the seed?
-    echo "pick pear-irl $seed paperupdates - $long --set updates_per_episode=10"; done
-  pair papernets --set hidden=512,512,512  # the slowest, last
+  pair() { echo "pick pear-irl $1 $2 - $long ${*:3}"; }  # seed, variant name, then the paper's values
+  pair 0 paperactorloss --set rl_scale=0.001 --set q_normalize=false --set action_l2=0.001 --set psi=0.005
+  pair 0 paperbatch --set batch_size=1024 --set expert_fraction=0.125
+  pair 0 paperupdates --set updates_per_episode=10
+  pair 0 paperdiscount --set gamma=0.99 --set tau=0.2
+  pair 0 paperonline --set actor_avg=0
+  pair 0 papergan --set gan_beta1=0.9
+  pair 0 papernorm --set norm_inputs=all
+  pair 0 papernocap --set relabel_window=-1
+  for seed in 1 2; do  # seed 0 of these two pairs ended outside the steps110k seeds' range: is it the seed?
+    pair $seed paperupdates --set updates_per_episode=10; pair $seed paperonline --set actor_avg=0; done
+  pair 0 papernets --set hidden=512,512,512  # the slowest, last
 }
 
 case "$SUITE" in
