@@ -79,8 +79,9 @@ suite_preset_pairs() {  # what the cpu preset gives up on pick against the paper
   pair 0 papergan --set gan_beta1=0.9
   pair 0 papernorm --set norm_inputs=all
   pair 0 papernocap --set relabel_window=-1
-  for seed in 1 2; do  # seed 0 of these two pairs ended outside the steps110k seeds' range: is it the seed?
-    pair $seed paperupdates --set updates_per_episode=10; pair $seed paperonline --set actor_avg=0; done
+  for seed in 1 2; do  # seed 0 of these pairs ended outside the steps110k seeds' range: is it the seed?
+    pair $seed paperupdates --set updates_per_episode=10; pair $seed paperonline --set actor_avg=0
+    pair $seed papernocap --set relabel_window=-1; done
   pair 0 papernets --set hidden=512,512,512  # the slowest, last
 }
 
