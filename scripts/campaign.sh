@@ -73,13 +73,10 @@ suite_preset_pairs() {  # what the cpu preset gives up on pick against the paper
   pair() { echo "pick pear-irl $1 $2 - $long ${*:3}"; }  # seed, variant name, then the paper's values
   pair 0 paperactorloss --set rl_scale=0.001 --set q_normalize=false --set action_l2=0.001 --set psi=0.005
   pair 0 paperbatch --set batch_size=1024 --set expert_fraction=0.125
-  pair 0 paperupdates --set updates_per_episode=10
   pair 0 paperdiscount --set gamma=0.99 --set tau=0.2
-  pair 0 paperonline --set actor_avg=0
   pair 0 papergan --set gan_beta1=0.9
   pair 0 papernorm --set norm_inputs=all
-  pair 0 papernocap --set relabel_window=-1
-  for seed in 1 2; do  # seed 0 of these pairs ended outside the steps110k seeds' range: is it the seed?
+  for seed in 0 1 2; do  # seed 0 of these ended outside the steps110k seeds' range: seeds 1 and 2 tell
     pair $seed paperupdates --set updates_per_episode=10; pair $seed paperonline --set actor_avg=0
     pair $seed papernocap --set relabel_window=-1; done
   pair 0 papernets --set hidden=512,512,512  # the slowest, last
