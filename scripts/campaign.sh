@@ -104,14 +104,14 @@ cd "$WT"
 for env in $($list | awk '{print $1}' | sort -u); do  # only the envs the suite's jobs train on
   [ -f "data/${env}_demos.h5" ] || .venv/bin/pear collect --env "$env" --episodes 100 --seed 0 --out "data/${env}_demos.h5"
 done
-if [ "$SUITE" = ablations ]; then  # sub-optimal demos: a share of the episodes with noisy expert actions
+# sub-optimal demos the jobs name, ENV_noisyPCT: that percentage of the episodes with noisy expert actions
+for demos in $($list | awk '$5 ~ /_noisy[0-9]+$/ {print $5}' | sort -u); do
+  env=${demos%_noisy*} pct=${demos##*_noisy}
   .venv/bin/pear collect --help | grep -q -- --noisy-share || {
-    echo "error: the ablations need a revision whose collect has --noisy-share (${REV:0:12} has not)" >&2; exit 2; }
-  for env in maze pick; do for f in 25 50; do
-    [ -f "data/${env}_noisy${f}_demos.h5" ] || .venv/bin/pear collect --env "$env" --episodes 100 --seed 0 \
-      --noisy-share "0.$f" --noise-std 0.3 --out "data/${env}_noisy${f}_demos.h5"
-  done; done
-fi
+    echo "error: $demos needs a revision whose collect has --noisy-share (${REV:0:12} has not)" >&2; exit 2; }
+  [ -f "data/${demos}_demos.h5" ] || .venv/bin/pear collect --env "$env" --episodes 100 --seed 0 \
+    --noisy-share "$(awk "BEGIN {print $pct / 100}")" --noise-std 0.3 --out "data/${demos}_demos.h5"
+done
 
 finished() {  # a run folder whose metrics end with the final evaluation
   [ -f "$1/metrics.jsonl" ] && grep -q '"final": true' "$1/metrics.jsonl"
