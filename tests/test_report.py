@@ -107,6 +107,16 @@ def test_runs_that_change_the_preset_are_separate_curves(tmp_path):
     assert rows["pear-irl"]["n"] == 2
 
 
+def test_a_variant_label_spells_its_values_as_set_takes_them(tmp_path):
+    """`+q_thresh=-10`, not `-10.0`; `false`, not `False`; widths as `512,512`: a label can be typed back."""
+    make_run(tmp_path / "runs", "pick", "pear-irl", 0, [0.1, 0.2])
+    cfg_file = tmp_path / "runs" / "pick-pear-irl-s0" / "config.json"
+    extra = {"q_thresh": -10.0, "q_normalize": False, "hidden": [512, 512], "psi": 0.005}
+    cfg_file.write_text(json.dumps({**json.loads(cfg_file.read_text()), **extra}))
+    [row] = summary(find_runs([tmp_path / "runs"]))
+    assert row["algo"] == "pear-irl+hidden=512,512+psi=0.005+q_normalize=false+q_thresh=-10"
+
+
 def test_another_presets_runs_are_a_variant_with_the_papers_number(tmp_path):
     """A `--preset paper` run is never pooled with the cpu preset's seeds; its row still has the paper's number."""
     make_run(tmp_path / "runs", "pick", "pear-irl", 0, [0.1, 0.2])

@@ -229,6 +229,18 @@ def bounds(name: str) -> str:
     return " and ".join(f"{_BOUND_TEXT[k]} {show(META[name][k])}" for k in _BOUND_TEXT if k in META[name])
 
 
+def spelled(value: Any) -> str:
+    """A field's value as ``--set`` takes it (``false``, ``-10``, ``512,512``), so that a run's label can be
+    typed back as the option that made it."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, (tuple, list)):
+        return ",".join(map(spelled, value))
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    return str(value)
+
+
 def check(values: dict[str, Any]) -> dict[str, Any]:
     """Values (flat names, already coerced) against their fields' choices and bounds; numbers must be
     finite. UsageError naming the field and what it takes."""

@@ -123,7 +123,7 @@ def algo_label(cfg: dict[str, Any], source: Path | str = CONFIG) -> str:
     """The algo name, with the config fields that differ from its preset (``pear-irl+il_high=bc``, flat
     names), so that a tuned or ablated run is never pooled with the preset's seeds. A config whose values
     fail their fields' types, choices or ranges is bad data (DataError naming ``source``)."""
-    from pear.learn.config import TrainConfig  # lazy: the learning core imports torch, which a report needs not
+    from pear.learn.config import TrainConfig, spelled  # lazy: the learning core imports torch, which a report needs not
     from pear.learn.presets import resolve
 
     algo = str(cfg.get("algo"))
@@ -137,8 +137,7 @@ def algo_label(cfg: dict[str, Any], source: Path | str = CONFIG) -> str:
         base = resolve(algo, run["env"], run["preset"]).flat()
     except UsageError:  # an env the presets do not know (a custom env, a variant name): the plain algo
         return algo
-    shown = lambda v: list(v) if isinstance(v, tuple) else v  # noqa: E731 (labels keep the JSON spelling)
-    diffs = [f"{k}={shown(run[k])}" for k in sorted(run) if k not in NOT_VARIANT and run[k] != base[k]]
+    diffs = [f"{k}={spelled(run[k])}" for k in sorted(run) if k not in NOT_VARIANT and run[k] != base[k]]
     if run["preset"] != TrainConfig.preset:  # another preset's run is a variant of the default preset's, never its seed
         diffs.insert(0, f"preset={run['preset']}")
     return "+".join([algo, *diffs])
