@@ -12,7 +12,9 @@
 # job whose run folder holds a finished run is skipped, a killed one is continued with --resume. As soon as
 # a job finishes, its config.json, env.json, metrics.jsonl and provenance.json are copied to
 # results/SUITE/<algo>-<env>[-<variant>]-s<seed>/ of this checkout and committed (that path only). Rerun the
-# same command to continue after a kill or on a fresh machine: harvested runs are skipped.
+# same command to continue after a kill or on a fresh machine: harvested runs are skipped. CAMPAIGN_UNTIL
+# (a time `date -d` reads, e.g. 08:10) starts no job after it and lets the running ones finish, so that a
+# machine with a time limit ends with committed runs, not killed ones.
 {  # read whole before it runs: an edit of this file cannot reach a running campaign
 set -euo pipefail
 MAIN=$(cd "$(dirname "$0")/.." && pwd)
@@ -20,6 +22,8 @@ SUITE=${1:?usage: campaign.sh SUITE [REV]}
 REV=$(git -C "$MAIN" rev-parse --verify "${2:-HEAD}^{commit}")
 WT=${CAMPAIGN_WORKTREE:-$MAIN/../campaign-${REV:0:12}}
 JOBS=${JOBS:-2}
+UNTIL=$( [ -z "${CAMPAIGN_UNTIL:-}" ] || date -d "$CAMPAIGN_UNTIL" +%s 2>/dev/null) || {
+  echo "error: CAMPAIGN_UNTIL=$CAMPAIGN_UNTIL is not a time (e.g. 08:10, or 2026-12-22 08:10)" >&2; exit 2; }
 PRESET=cpu
 ENVS="pick maze bin hollow rope kitchen"
 
@@ -125,6 +129,8 @@ run_job() {  # env algo seed variant demos [pear-train arguments]
   local dest="$MAIN/results/$SUITE/$name" src="$WT/runs/$SUITE/$name"
   [ "$demos" = - ] && demos=$env
   finished "$dest" && return 0
+  if [ -n "$UNTIL" ] && [ "$(date +%s)" -ge "$UNTIL" ]; then
+    echo "$name: not started (past CAMPAIGN_UNTIL)"; return 0; fi
   if ! finished "$src"; then
     local resume=(); [ -f "$src/checkpoint.pt" ] && resume=(--resume)
     .venv/bin/pear train --algo "$algo" --env "$env" --seed "$seed" --preset "$PRESET" --demos "data/${demos}_demos.h5" \
@@ -145,7 +151,7 @@ run_job() {  # env algo seed variant demos [pear-train arguments]
 }
 
 export -f run_job finished
-export MAIN SUITE REV WT THREADS PRESET
+export MAIN SUITE REV WT THREADS PRESET UNTIL
 mkdir -p "runs/$SUITE"
 $list | xargs -P "$JOBS" -L 1 bash -c 'run_job "$@"' _
 exit

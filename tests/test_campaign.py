@@ -49,3 +49,9 @@ def test_every_job_resolves(suite):
 def test_a_typo_in_a_job_is_caught():
     with pytest.raises(UsageError):
         resolve("pear-irl", "maze", "cpu", parse_sets(["windw=3"]))
+
+
+def test_a_deadline_that_is_no_time_is_refused_before_any_work():
+    bad = subprocess.run(["bash", str(SCRIPT), "ablations"], capture_output=True, text=True, cwd=ROOT,
+                         env={"CAMPAIGN_LIST": "1", "CAMPAIGN_UNTIL": "soon", "PATH": "/usr/bin:/bin"})
+    assert bad.returncode == 2 and bad.stderr.startswith("error: CAMPAIGN_UNTIL=soon is not a time")
