@@ -25,12 +25,9 @@ def info(
 ) -> None:
     """Episodes, steps, success rate of the demos and of the expert, splits, completeness, and how many demos
     repeat the configuration of an earlier one (duplicates: no new scene)."""
-    from pear.data.hdf5 import validate
+    from pear.data.hdf5 import describe
 
-    report = validate(file)
-    if report.errors:
-        raise DataError(f"{file}: {report.errors[0]} ({len(report.errors)} problem(s); see `pear dataset validate`)")
-    d = report.info.to_dict() | {"notes": report.notes}
+    d = describe(file)
     if as_json:
         print_json(d)
         return
@@ -40,7 +37,7 @@ def info(
         v = d[key]
         table.add_row(key, f"{v:.3f}" if isinstance(v, float) else str(v))
     out_console.print(table)
-    for note in report.notes:
+    for note in d["notes"]:
         err_console.print(f"note: {note}")
 
 

@@ -10,7 +10,7 @@
 # ablations name), and the jobs run JOBS at a time (default 2, one torch thread each; JOBS=1 gives the one
 # job both threads), with --preset cpu, but for the paper-preset suite: --preset paper, one job alone. A
 # job whose run folder holds a finished run is skipped, a killed one is continued with --resume. As soon as
-# a job finishes, its config.json, env.json, metrics.jsonl and provenance.json are copied to
+# a job finishes, its config.json, env.json, metrics.jsonl, provenance.json and demos.json are copied to
 # results/SUITE/<algo>-<env>[-<variant>]-s<seed>/ of this checkout and committed (that path only). Rerun the
 # same command to continue after a kill or on a fresh machine: harvested runs are skipped. CAMPAIGN_UNTIL
 # (a time `date -d` reads, e.g. 08:10) starts no job after it and lets the running ones finish, so that a
@@ -139,6 +139,10 @@ run_job() {  # env algo seed variant demos [pear-train arguments]
   fi
   mkdir -p "$dest"
   cp "$src"/{config.json,env.json,metrics.jsonl,provenance.json} "$dest/"
+  # what the demo file held (a revision whose trainer does not write it: the same record, from the file)
+  if [ -f "$src/demos.json" ]; then cp "$src/demos.json" "$dest/"
+  elif ! .venv/bin/pear dataset info --json "data/${demos}_demos.h5" > "$dest/demos.json"; then
+    rm -f "$dest/demos.json"; echo "$name: no record of its demo file" >&2; return 1; fi
   # serialised among the jobs; retried while another git command (an editor's commit) holds the index
   for _ in $(seq 30); do
     if flock "$MAIN/.git/campaign.lock" sh -c 'git -C "$1" add "$2" && git -C "$1" commit -q -m "$3" -- "$2"' _ \

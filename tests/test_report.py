@@ -117,6 +117,19 @@ def test_a_variant_label_spells_its_values_as_set_takes_them(tmp_path):
     assert row["algo"] == "pear-irl+hidden=512,512+psi=0.005+q_normalize=false+q_thresh=-10"
 
 
+def test_runs_on_noisy_demos_are_a_variant_and_the_demo_files_path_is_not(tmp_path):
+    """demos.json (the demo file's `dataset info`) with a share of noisy episodes names a variant; the same
+    plain demos under another path pool as seeds."""
+    for seed, args in ((0, {}), (1, {}), (2, {"noisy_share": 0.25, "noise_std": 0.3})):
+        make_run(tmp_path / "runs", "pick", "pear-irl", seed, [0.1, 0.2])
+        run_dir = tmp_path / "runs" / f"pick-pear-irl-s{seed}"
+        cfg = json.loads((run_dir / "config.json").read_text())
+        (run_dir / "config.json").write_text(json.dumps({**cfg, "demos": f"/machine{seed}/pick_demos.h5"}))
+        (run_dir / "demos.json").write_text(json.dumps({"episodes": 100, "env_args": {"env_name": "pick", **args}}))
+    rows = {r["algo"]: r["n"] for r in summary(find_runs([tmp_path / "runs"]))}
+    assert rows == {"pear-irl": 2, "pear-irl+noisy_share=0.25,std=0.3": 1}
+
+
 def test_another_presets_runs_are_a_variant_with_the_papers_number(tmp_path):
     """A `--preset paper` run is never pooled with the cpu preset's seeds; its row still has the paper's number."""
     make_run(tmp_path / "runs", "pick", "pear-irl", 0, [0.1, 0.2])

@@ -23,3 +23,11 @@ def test_every_committed_run_folder_loads():
         loaded = load_run(run)
         assert loaded.algo.split("+")[0] == cfg.algo and loaded.rows, run
     assert len(find_runs([RESULTS])) == len(RUNS)
+
+
+@pytest.mark.skipif(not RUNS, reason="no run folders under results/")
+def test_a_run_on_noisy_demos_keeps_their_record():
+    """Without demos.json a report would pool a run on sub-optimal demos with the preset's seeds."""
+    for run in RUNS:
+        if "_noisy" in str(json.loads((run / "config.json").read_text()).get("demos")):
+            assert "+noisy_share=" in load_run(run).algo, run

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import torch
 
+from pear.data.hdf5 import describe
 from pear.errors import UsageError
 from pear.learn.algos import ALGOS
 from pear.learn.buffers import mix
@@ -197,6 +198,7 @@ def test_cli_train_eval_relabel(algo, demos, tmp_path):
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["algo"] == algo and cfg["sac"]["hidden"] == [32, 32]
     assert json.loads((run / "env.json").read_text()) == {"env": ENV, "env_kwargs": {}}
+    assert json.loads((run / "demos.json").read_text()) == json.loads(json.dumps(describe(demos)))
     # a second train into the same folder needs --resume; with it, the finished run has nothing to do
     assert cli(argv) == 2
     assert cli(argv + ["--resume"]) == 0

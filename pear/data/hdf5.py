@@ -430,6 +430,15 @@ def validate(path: str | os.PathLike) -> ValidationReport:
     return _scan(path, keep=False)[0]
 
 
+def describe(path: str | os.PathLike) -> dict[str, Any]:
+    """What ``pear dataset info --json`` prints (counts, splits, the collection settings in ``env_args``,
+    notes); a run folder keeps it as ``demos.json``. DataError naming the first problem of an invalid file."""
+    report = validate(path)
+    if report.errors:
+        raise DataError(f"{path}: {report.errors[0]} ({len(report.errors)} problem(s); see `pear dataset validate`)")
+    return report.info.to_dict() | {"notes": report.notes}
+
+
 def _scan(path: str | os.PathLike, keep: bool) -> tuple[ValidationReport, list[Episode]]:
     """Validate every committed demo; with ``keep``, also return them as Episodes (arrays read once)."""
     with _open(path) as f:

@@ -18,6 +18,9 @@ from pear.outputs import remove, temp_path, write_failure, write_text
 CONFIG, METRICS, CHECKPOINT, SNAPSHOTS = "config.json", "metrics.jsonl", "checkpoint.pt", "snapshots"
 #: the env options the run trained and evaluated with (from the demo file), for reports to tell variants apart
 ENV_FILE = "env.json"
+#: what its demo file held (``pear dataset info --json``: counts and the collection settings, e.g. a share of
+#: noisy episodes), for reports to tell a run on other demos from the preset's seeds
+DEMOS_FILE = "demos.json"
 #: where the run came from: revision, library versions, machine (one entry per start; pear.learn.provenance)
 PROVENANCE = "provenance.json"
 

@@ -31,8 +31,8 @@ from pear.learn.forked import ForkedCall
 from pear.learn.config import TrainConfig
 from pear.learn.demo_files import demo_env_kwargs, needs_demos  # noqa: F401 (demo_env_kwargs: part of this API)
 from pear.learn.relabel import DemoArrays
-from pear.learn.run_folder import (CHECKPOINT, CONFIG, ENV_FILE, METRICS, SNAPSHOTS, add_provenance, atomic_save,
-                                   atomic_write_text, read_config, snapshot_path, write_metrics)
+from pear.learn.run_folder import (CHECKPOINT, CONFIG, DEMOS_FILE, ENV_FILE, METRICS, SNAPSHOTS, add_provenance,
+                                   atomic_save, atomic_write_text, read_config, snapshot_path, write_metrics)
 from pear.outputs import OutputLock, remove_stale_in
 from pear.splits import SPLIT_SIZE
 
@@ -258,6 +258,9 @@ class Trainer:
         atomic_write_text(self.out / CONFIG, cfg.to_json())
         env_file = {"env": cfg.env, "env_kwargs": self.env_kwargs}
         atomic_write_text(self.out / ENV_FILE, json.dumps(env_file, sort_keys=True))
+        if cfg.demos and Path(cfg.demos).is_file():
+            from pear.data.hdf5 import describe
+            atomic_write_text(self.out / DEMOS_FILE, json.dumps(describe(cfg.demos), sort_keys=True))
         add_provenance(self.out, provenance.record(cfg.threads, self.device))
         t0 = time.perf_counter() - self.wall
         if self.pending_eval:  # resumed from a checkpoint written while its row's evaluation ran

@@ -19,7 +19,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from pear.errors import DataError, UsageError
-from pear.learn.run_folder import CONFIG, ENV_FILE, METRICS, PROVENANCE, read_json
+from pear.learn.run_folder import CONFIG, DEMOS_FILE, ENV_FILE, METRICS, PROVENANCE, read_json
 from pear.outputs import atomic_output, check_output
 
 
@@ -77,7 +77,8 @@ def load_run(path: str | Path) -> Run:
         if not isinstance(starts, dict) or not isinstance(starts.get("starts"), list):
             raise DataError(f"{path / PROVENANCE}: not a provenance record (a JSON object with a starts list)")
         prov = [s for s in starts["starts"] if isinstance(s, dict)]
-    return Run(path, env_label(path, str(cfg.get("env"))), algo_label(cfg, cfg_file), seed, rows, prov)
+    label = algo_label(cfg, cfg_file, demo_diffs(path))
+    return Run(path, env_label(path, str(cfg.get("env"))), label, seed, rows, prov)
 
 
 #: the numbers of a metrics row a report reads: (key, lowest, highest, may be null)
@@ -119,11 +120,29 @@ NOT_VARIANT = frozenset({"seed", "demos", "threads", "bf16", "eval_every", "eval
                          "final_eval_episodes", "snapshots", "eval_async"})
 
 
-def algo_label(cfg: dict[str, Any], source: Path | str = CONFIG) -> str:
+def demo_diffs(path: Path) -> list[str]:
+    """How the run's demos differ from a plain expert collection (``noisy_share=0.25,std=0.3``), read from
+    its ``demos.json``; [] without one. The file's path is no variant: the same demos lie elsewhere on
+    another machine."""
+    demos_file = path / DEMOS_FILE
+    if not demos_file.exists():
+        return []
+    args = read_json(demos_file)
+    args = args.get("env_args") if isinstance(args, dict) else None
+    if not isinstance(args, dict):
+        raise DataError(f"{demos_file}: no env_args object (the demo file's collection settings)")
+    from pear.learn.config import spelled
+
+    share = args.get("noisy_share")
+    return [f"noisy_share={spelled(share)},std={spelled(args.get('noise_std'))}"] if share else []
+
+
+def algo_label(cfg: dict[str, Any], source: Path | str = CONFIG, extra: Iterable[str] = ()) -> str:
     """The algo name, with the config fields that differ from its preset (``pear-irl+il_high=bc``, flat
-    names), so that a tuned or ablated run is never pooled with the preset's seeds. A config whose values
-    fail their fields' types, choices or ranges is bad data (DataError naming ``source``)."""
-    from pear.learn.config import TrainConfig, spelled  # lazy: the learning core imports torch, which a report needs not
+    names) and ``extra`` differences (the demos'), so that a tuned or ablated run is never pooled with the
+    preset's seeds. A config whose values fail their fields' types, choices or ranges is bad data
+    (DataError naming ``source``)."""
+    from pear.learn.config import TrainConfig, spelled  # lazy: the learning core imports torch
     from pear.learn.presets import resolve
 
     algo = str(cfg.get("algo"))
@@ -136,8 +155,8 @@ def algo_label(cfg: dict[str, Any], source: Path | str = CONFIG) -> str:
     try:
         base = resolve(algo, run["env"], run["preset"]).flat()
     except UsageError:  # an env the presets do not know (a custom env, a variant name): the plain algo
-        return algo
-    diffs = [f"{k}={spelled(run[k])}" for k in sorted(run) if k not in NOT_VARIANT and run[k] != base[k]]
+        return "+".join([algo, *extra])
+    diffs = sorted([f"{k}={spelled(run[k])}" for k in run if k not in NOT_VARIANT and run[k] != base[k]] + list(extra))
     if run["preset"] != TrainConfig.preset:  # another preset's run is a variant of the default preset's, never its seed
         diffs.insert(0, f"preset={run['preset']}")
     return "+".join([algo, *diffs])
