@@ -109,10 +109,11 @@ for env in $($list | awk '{print $1}' | sort -u); do  # only the envs the suite'
   [ -f "data/${env}_demos.h5" ] || .venv/bin/pear collect --env "$env" --episodes 100 --seed 0 --out "data/${env}_demos.h5"
 done
 # sub-optimal demos the jobs name, ENV_noisyPCT: that percentage of the episodes with noisy expert actions
-for demos in $($list | awk '$5 ~ /_noisy[0-9]+$/ {print $5}' | sort -u); do
+noisy=$($list | awk '$5 ~ /_noisy[0-9]+$/ {print $5}' | sort -u)
+[ -z "$noisy" ] || .venv/bin/pear collect --help | grep -q -- --noisy-share || {
+  echo "error: $(echo $noisy) need a revision whose collect has --noisy-share (${REV:0:12} has not)" >&2; exit 2; }
+for demos in $noisy; do
   env=${demos%_noisy*} pct=${demos##*_noisy}
-  .venv/bin/pear collect --help | grep -q -- --noisy-share || {
-    echo "error: $demos needs a revision whose collect has --noisy-share (${REV:0:12} has not)" >&2; exit 2; }
   [ -f "data/${demos}_demos.h5" ] || .venv/bin/pear collect --env "$env" --episodes 100 --seed 0 \
     --noisy-share "$(awk "BEGIN {print $pct / 100}")" --noise-std 0.3 --out "data/${demos}_demos.h5"
 done

@@ -430,12 +430,18 @@ def validate(path: str | os.PathLike) -> ValidationReport:
     return _scan(path, keep=False)[0]
 
 
-def describe(path: str | os.PathLike) -> dict[str, Any]:
-    """What ``pear dataset info --json`` prints (counts, splits, the collection settings in ``env_args``,
-    notes); a run folder keeps it as ``demos.json``. DataError naming the first problem of an invalid file."""
+def validated(path: str | os.PathLike) -> ValidationReport:
+    """:func:`validate` for a reader that needs a valid file: DataError naming the first problem."""
     report = validate(path)
     if report.errors:
         raise DataError(f"{path}: {report.errors[0]} ({len(report.errors)} problem(s); see `pear dataset validate`)")
+    return report
+
+
+def describe(path: str | os.PathLike) -> dict[str, Any]:
+    """What ``pear dataset info --json`` prints (counts, splits, the collection settings in ``env_args``,
+    notes); a run folder keeps it as ``demos.json``. DataError naming the first problem of an invalid file."""
+    report = validated(path)
     return report.info.to_dict() | {"notes": report.notes}
 
 

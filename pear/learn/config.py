@@ -223,15 +223,9 @@ CHOICES: dict[str, tuple[str, ...]] = {k: tuple(m["choices"]) for k, m in META.i
 _BOUND_TEXT = {"ge": ">=", "gt": ">", "le": "<=", "lt": "<"}
 
 
-def bounds(name: str) -> str:
-    """The range of a numeric field in words (``>= 0 and <= 1``), '' where it has none."""
-    show = lambda v: str(v) if isinstance(v, int) else f"{v:g}"  # noqa: E731
-    return " and ".join(f"{_BOUND_TEXT[k]} {show(META[name][k])}" for k in _BOUND_TEXT if k in META[name])
-
-
 def spelled(value: Any) -> str:
-    """A field's value as ``--set`` takes it (``false``, ``-10``, ``512,512``), so that a run's label can be
-    typed back as the option that made it."""
+    """A field's value as ``--set`` takes it (``false``, ``-10``, ``512,512``), so that a run's label or a
+    field's range can be typed back as an option."""
     if isinstance(value, bool):
         return str(value).lower()
     if isinstance(value, (tuple, list)):
@@ -239,6 +233,11 @@ def spelled(value: Any) -> str:
     if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
         return str(int(value))
     return str(value)
+
+
+def bounds(name: str) -> str:
+    """The range of a numeric field in words (``>= 0 and <= 1``), '' where it has none."""
+    return " and ".join(f"{_BOUND_TEXT[k]} {spelled(META[name][k])}" for k in _BOUND_TEXT if k in META[name])
 
 
 def check(values: dict[str, Any]) -> dict[str, Any]:

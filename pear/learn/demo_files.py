@@ -47,11 +47,9 @@ def check_demo_file(cfg: TrainConfig) -> None:
         raise SystemRefused(f"{path} is a folder, not a demo file")
     if not path.is_file():
         raise UsageError(f"demo file not found: {path}")
-    from pear.data.hdf5 import validate
+    from pear.data.hdf5 import validated
 
-    report = validate(path)
-    if report.errors:
-        raise DataError(f"{path}: {report.errors[0]} ({len(report.errors)} problem(s); see `pear dataset validate`)")
+    report = validated(path)
     kwargs = demo_env_kwargs(cfg)
     if needs_demos(cfg) and not report.info.successful_train:
         raise DataError(f"{path} holds no successful train-split demos")
