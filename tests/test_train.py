@@ -328,7 +328,6 @@ def test_learning_signal_flat_her(tmp_path):
 def test_training_env_takes_the_demo_files_env_options(tmp_path):
     """Demos collected with env options (maze goal_mode=fixed) train and evaluate on that same env."""
     from pear.workflows.collect import collect
-    from pear.errors import UsageError
     import pear.envs
     from pear.learn.trainer import demo_env_kwargs
 
@@ -347,7 +346,6 @@ def test_augment_reflect_mirrors_maze_rows_and_needs_an_env_that_can(demos, tmp_
     """augment=reflect/dihedral: the maze levels train on mirrored (and transposed) rows (same rewards: the
     maps keep distances); an env without reflect() is a usage error."""
     from pear.workflows.collect import collect
-    from pear.errors import UsageError
 
     with pytest.raises(UsageError, match="reflect"):
         Trainer(_cfg("pear-bc", demos, augment=augment), tmp_path / "pm")
@@ -381,7 +379,6 @@ def test_relative_subgoals_are_offsets_from_the_achieved_goal(demos, tmp_path):
     """subgoal_range r: a proposal is the achieved goal + r * u (clipped to the goal box), D_g's expert actions
     are the expert subgoals' offsets / r, and augmentation maps them as the difference of two mapped points."""
     from pear.workflows.collect import collect
-    from pear.errors import UsageError
 
     with pytest.raises(UsageError, match="subgoal_range"):
         Trainer(_cfg("pear-bc", demos, subgoal_range=-0.1), tmp_path / "neg")
@@ -415,7 +412,6 @@ def test_fresh_training_configurations(demos, tmp_path):
     """train_configs=fresh: maze training episodes run on new layouts (the env's last reset was an explicit
     configuration), the same seed gives the same metrics; an env that cannot draw them is a usage error."""
     from pear.workflows.collect import collect
-    from pear.errors import UsageError
 
     with pytest.raises(UsageError, match="fresh"):
         Trainer(_cfg("pear-bc", demos, train_configs="fresh"), tmp_path / "pm")
