@@ -55,6 +55,9 @@ suite_ablations() {  # the paper's appendix ablations, maze first, one seed each
   done
   # a second seed where seed 0's effect lies within the preset's seed spread
   for algo in pear-irl-no-margin pear-bc-no-margin pear-rpl hac-demos her-bc; do echo "maze $algo 1 - -"; done
+  for algo in pear-irl-no-margin pear-rpl; do echo "pick $algo 1 - -"; done
+  # pick's seed spread is wide: a second seed where one alone lies far above it (the paper's psi among them)
+  for psi in 0.005 0.1; do echo "pick pear-irl 1 psi$psi - --set psi=$psi"; done
 }
 
 suite_paper_table_attempts() {  # principled attempts where a paper-table cell falls short, seed 0 each
