@@ -58,6 +58,9 @@ suite_ablations() {  # the paper's appendix ablations, maze first, one seed each
   for algo in pear-irl-no-margin pear-rpl; do echo "pick $algo 1 - -"; done
   # pick's seed spread is wide: a second seed where one alone lies far above it (the paper's psi among them)
   for psi in 0.005 0.1; do echo "pick pear-irl 1 psi$psi - --set psi=$psi"; done
+  # and where it lies outside the span: the finest and the coarsest cuts of a demo into subgoals
+  for q in -5 -10; do echo "pick pear-irl 1 qthresh$q - --set q_thresh=$q --set relabel_normalize=false"; done
+  for k in 3 10; do echo "pick pear-rpl 1 window$k - --set window=$k"; done
 }
 
 suite_paper_table_attempts() {  # principled attempts where a paper-table cell falls short, seed 0 each
