@@ -23,8 +23,8 @@ def info(
     file: Path = typer.Argument(..., help="Demo file (HDF5) written by `pear collect`."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
 ) -> None:
-    """Episodes, steps, success rate of the demos and of the expert, splits, completeness, and how many demos
-    repeat the configuration of an earlier one (duplicates: no new scene)."""
+    """Episodes, steps, success rate of the demos and of the expert, splits, completeness, how many demos
+    repeat the configuration of an earlier one (duplicates: no new scene) and how many had noisy expert actions."""
     from pear.data.hdf5 import describe
 
     d = describe(file)
@@ -33,7 +33,7 @@ def info(
         return
     table = Table(title=str(file), show_header=False)
     for key in ("env_id", "episodes", "steps", "mean_length", "demo_success_rate", "attempts", "expert_success_rate",
-                "splits", "complete", "uncommitted", "duplicates"):
+                "splits", "complete", "uncommitted", "duplicates", "noisy"):
         v = d[key]
         table.add_row(key, f"{v:.3f}" if isinstance(v, float) else str(v))
     out_console.print(table)

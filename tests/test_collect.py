@@ -7,11 +7,12 @@ import subprocess
 import sys
 import time
 
+import h5py
 import numpy as np
 import pytest
 
 import pear.envs
-from pear.data.hdf5 import OBS_KEYS, read_demos, read_env_args, validate
+from pear.data.hdf5 import OBS_KEYS, describe, read_demos, read_env_args, validate
 from pear.errors import UsageError
 from pear.workflows.collect import collect
 from pear_cli.app import run
@@ -111,7 +112,8 @@ def test_cli_collect_json_and_refuses_to_clobber(tmp_path, capsys):
 
 def test_noisy_share_makes_sub_optimal_demos_reproducibly(tmp_path):
     """--noisy-share / --noise-std: that share of the attempts acts with noisy expert actions (recorded as
-    executed); the same seed draws the same ones; the file's env_args say so; share 0 is the plain expert."""
+    executed); the same seed draws the same ones; the file's env_args say so, each demo's `noisy` flag and
+    `dataset info` tell which were kept; share 0 is the plain expert."""
     clean = collect("pick", 4, tmp_path / "clean.h5", seed=3)
     noisy = collect("pick", 4, tmp_path / "noisy.h5", seed=3, noisy_share=1.0, noise_std=0.1)
     again = collect("pick", 4, tmp_path / "again.h5", seed=3, noisy_share=1.0, noise_std=0.1)
@@ -120,5 +122,12 @@ def test_noisy_share_makes_sub_optimal_demos_reproducibly(tmp_path):
     assert same_config and all(not np.allclose(x.actions[: len(y)], y.actions[: len(x)]) for x, y in same_config)
     assert all(np.array_equal(y.actions, z.actions) for y, z in zip(b, c))
     assert read_env_args(noisy.path)["noisy_share"] == 1.0 and "noisy_share" not in read_env_args(clean.path)
+    assert all(y.noisy for y in b) and not any(x.noisy for x in a)
+    assert describe(noisy.path)["noisy"] == 4 and describe(clean.path)["noisy"] == 0
+    with h5py.File(noisy.path, "r+") as f:  # a noisy file from before demos carried the flag: not 0, unknown
+        for g in f["data"].values():
+            del g.attrs["noisy"]
+    old = describe(noisy.path)
+    assert old["noisy"] is None and any("noisy" in n for n in old["notes"])
     with pytest.raises(UsageError, match="both or neither"):
         collect("pick", 2, tmp_path / "bad.h5", noisy_share=0.5)

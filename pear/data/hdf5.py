@@ -4,7 +4,7 @@ Layout (``pear_format_version`` 1)::
 
     /                     attrs: pear_format_version
     /data                 attrs: total (steps), num_demos, attempts, env_args (JSON), complete
-    /data/demo_<i>/       attrs: num_samples, split, config_index, seed, success, committed
+    /data/demo_<i>/       attrs: num_samples, split, config_index, seed, success, committed, noisy
         actions (N, A) float32   rewards (N,)   dones (N,) uint8   successes (N,) uint8
         states (N, D)            mj_getState(mjSTATE_INTEGRATION) before each action
         obs/<key> (N, d)         next_obs/<key> (N, d)      keys: observation, achieved_goal, desired_goal
@@ -61,6 +61,8 @@ class Episode:
     seed: int
     env_id: str = ""
     unstable: bool = False
+    #: the expert's actions were perturbed (``pear collect --noisy-share``): a sub-optimal demo
+    noisy: bool = False
 
     def __len__(self) -> int:
         return int(self.actions.shape[0])
@@ -89,6 +91,9 @@ class DatasetInfo:
     duplicates: int = 0
     #: successful demos of the train split (what training imitates)
     successful_train: int = 0
+    #: demos collected with noisy expert actions (the share of attempts is asked for; the share kept shows here);
+    #: None for a noisy collection written before demos carried the flag
+    noisy: int | None = 0
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -106,7 +111,7 @@ class DatasetInfo:
             "steps": self.steps, "successful": self.successful, "demo_success_rate": self.demo_success_rate,
             "attempts": self.attempts, "expert_success_rate": self.expert_success_rate,
             "complete": self.complete, "splits": self.splits, "uncommitted": self.uncommitted,
-            "mean_length": self.mean_length, "duplicates": self.duplicates,
+            "mean_length": self.mean_length, "duplicates": self.duplicates, "noisy": self.noisy,
         }
 
 
@@ -245,7 +250,7 @@ class DemoWriter:
             for key in OBS_KEYS:
                 og.create_dataset(key, data=np.asarray(obs[key], dtype=np.float64))
         g.attrs.update(num_samples=n, split=ep.split, config_index=ep.config_index, seed=ep.seed,
-                       success=int(ep.success), unstable=int(ep.unstable))
+                       success=int(ep.success), unstable=int(ep.unstable), noisy=int(ep.noisy))
         g.attrs["committed"] = 1
         self.data.attrs["total"] = int(self.data.attrs["total"]) + n
         self.data.attrs["num_demos"] = self.num_demos + 1
@@ -327,6 +332,7 @@ def _episode(arrays: dict[str, np.ndarray], attrs: dict[str, Any], env_id: str) 
         successes=arrays["successes"], states=arrays["states"],
         success=bool(attrs["success"]), split=attrs["split"],
         config_index=attrs["config_index"], seed=attrs["seed"], env_id=env_id, unstable=bool(attrs["unstable"]),
+        noisy=bool(attrs["noisy"]),
     )
 
 
@@ -342,15 +348,16 @@ def _demo_attrs(g: h5py.Group) -> tuple[dict[str, Any], list[str]]:
     """A demo group's attributes, checked: (values, errors)."""
     values: dict[str, Any] = {}
     errs: list[str] = []
-    for key, lo in (("num_samples", 1), ("config_index", -1), ("seed", None), ("success", 0), ("unstable", 0)):
-        if key not in g.attrs and key == "unstable":
+    for key, lo in (("num_samples", 1), ("config_index", -1), ("seed", None), ("success", 0), ("unstable", 0),
+                    ("noisy", 0)):
+        if key not in g.attrs and key in ("unstable", "noisy"):  # files written before these flags existed
             values[key] = 0
             continue
         try:
             v = _integer(g.attrs[key])
             if lo is not None and v < lo:
                 raise ValueError(f"{v} is below {lo}")
-            if key in ("success", "unstable") and v > 1:
+            if key in ("success", "unstable", "noisy") and v > 1:
                 raise ValueError(f"{v} is not 0 or 1")
             values[key] = v
         except (KeyError, ValueError, TypeError, OSError) as exc:
@@ -503,7 +510,7 @@ def _scan_file(f: h5py.File, path: str | os.PathLike, keep: bool) -> tuple[Valid
     if uncommitted:
         notes.append(f"{uncommitted} uncommitted demo group(s) from an interrupted write (ignored; --resume removes them)")
     dims: dict[str, tuple[int, ...]] = {}
-    steps = successful = successful_train = 0
+    steps = successful = successful_train = noisy = unflagged = 0
     lengths: list[int] = []
     splits = {s: 0 for s in SPLITS}
     seen: dict[tuple[str, int], str] = {}
@@ -528,6 +535,8 @@ def _scan_file(f: h5py.File, path: str | os.PathLike, keep: bool) -> tuple[Valid
         lengths.append(n)
         successful += attrs["success"]
         successful_train += attrs["success"] and attrs["split"] == "train"
+        noisy += attrs["noisy"]
+        unflagged += "noisy" not in g.attrs
         splits[attrs["split"]] += 1
         where = (attrs["split"], attrs["config_index"])
         if where[1] >= 0 and where in seen:
@@ -559,12 +568,15 @@ def _scan_file(f: h5py.File, path: str | os.PathLike, keep: bool) -> tuple[Valid
     if repeats:
         notes.append(f"{len(repeats)} demo(s) repeat the configuration of an earlier demo, so add no new scene: "
                      + ", ".join(repeats[:3]) + (" ..." if len(repeats) > 3 else ""))
+    if unflagged and env_args.get("noisy_share"):
+        noisy = None
+        notes.append("the demos do not record which had noisy actions (written before they carried the flag)")
     complete = _attr_int(data, "complete")
     info = DatasetInfo(
         path=str(path), env_id=str(env_args.get("env_id", "")), env_args=env_args, episodes=len(names),
         steps=steps, successful=successful, attempts=attempts or 0, complete=bool(complete), splits=splits,
         uncommitted=uncommitted, mean_length=float(np.mean(lengths)) if lengths else 0.0, duplicates=len(repeats),
-        successful_train=successful_train, extra={"shapes": {k: tuple(v) for k, v in dims.items()}},
+        successful_train=successful_train, noisy=noisy, extra={"shapes": {k: tuple(v) for k, v in dims.items()}},
     )
     if not info.complete:
         notes.append("collection did not finish (resume it with `pear collect ... --resume`)")

@@ -251,7 +251,7 @@ def _write(src: Path, out: Path, repo_id: str, fps: float, task: str, parent: in
                 ds.add_frame(frame)
             ds.save_episode()
             episodes_meta.append({"split": ep.split, "config_index": ep.config_index, "seed": ep.seed,
-                                  "success": ep.success, "unstable": ep.unstable, "length": len(ep),
+                                  "success": ep.success, "unstable": ep.unstable, "noisy": ep.noisy, "length": len(ep),
                                   "final_next_obs": {k: ep.next_obs[k][-1].tolist() for k in OBS_KEYS}})
             _emit({"done": i + 1, "total": total})
         ds.finalize()
@@ -332,7 +332,8 @@ def _read(src: Path, out: Path, repo_id: str, parent: int) -> dict:
                 obs=obs, next_obs=nxt, actions=actions[a:b], rewards=rewards[a:b], dones=ep_dones,
                 successes=successes[a:b], states=sim[a:b], success=bool(m.get("success", successes[b - 1])),
                 split=m.get("split", "train"), config_index=int(m.get("config_index", i)),
-                seed=int(m.get("seed", 0)), unstable=bool(m.get("unstable", False))))
+                seed=int(m.get("seed", 0)), unstable=bool(m.get("unstable", False)),
+                noisy=bool(m.get("noisy", False))))
             _emit({"done": i + 1, "total": len(starts)})
         writer.mark_complete()
     _check_parent(parent)

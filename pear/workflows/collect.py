@@ -52,7 +52,7 @@ def rollout(env: Any, expert: Expert, *, split: str, index: int, seed: int,
         actions=np.stack(rows["actions"]), rewards=np.asarray(rows["rewards"]), dones=dones,
         successes=np.asarray(rows["successes"], dtype=np.uint8), states=np.stack(rows["states"]),
         success=bool(info["is_success"]), split=split, config_index=index, seed=seed,
-        env_id=env.spec.id if env.spec else "", unstable=bool(info.get("unstable", False)),
+        env_id=env.spec.id if env.spec else "", unstable=bool(info.get("unstable", False)), noisy=noise is not None,
     )
 
 
