@@ -14,8 +14,8 @@ import pytest
 
 from pear.errors import UsageError
 from pear.learn.presets import resolve
-from pear.workflows.report import (find_runs, iqm, iqm_ci, markdown_table, summary, table_algo_by_env, table_by_env,
-                                   task_aggregates)
+from pear.workflows.report import (ablation_axes, find_runs, iqm, iqm_ci, markdown_table, summary, table_algo_by_env,
+                                   table_by_env, task_aggregates)
 from pear_cli.app import run
 
 
@@ -197,6 +197,28 @@ def test_subgoal_picture_over_training_from_snapshots(tmp_path):
     (pic,) = json.loads(proc.stdout)["subgoal_pictures"]
     assert [(p["env_steps"], p["source"]) for p in pic["panels"]] == [(steps[-1], "checkpoint")]
     assert matplotlib.image.imread(pic["picture"]).shape[:2] == (160 + 36, 160)
+
+
+def test_an_ablation_axis_may_share_a_second_changed_field(tmp_path):
+    """Runs that all change gamma and differ in psi are a psi axis over the gamma base (a q_thresh sweep with
+    relabel_normalize=false); a run alone with two changes is no axis."""
+    def variant(seed, **fields):
+        make_run(tmp_path, "pick", "pear-bc", seed, [0.1, 0.5])
+        d = tmp_path / f"pick-pear-bc-s{seed}"
+        cfg = json.loads((d / "config.json").read_text())
+        for key, value in fields.items():
+            section, name = key.split("__")
+            cfg[section][name] = value
+        (d / "config.json").write_text(json.dumps(cfg))
+
+    variant(0)
+    variant(1, imitation__psi=0.5, sac__gamma=0.9)
+    variant(2, imitation__psi=0.2, sac__gamma=0.9)
+    variant(3, imitation__psi=0.3, sac__tau=0.5)
+    axes = ablation_axes(find_runs([tmp_path]))
+    psi = axes[("pick", "pear-bc+gamma=0.9", "psi")]
+    assert sorted(label for label, _ in psi) == ["pear-bc+gamma=0.9+psi=0.2", "pear-bc+gamma=0.9+psi=0.5"]
+    assert not [key for key in axes if "tau" in key[1] or key[2] == "tau"]
 
 
 def test_report_page_aggregates_ablations_and_provenance(tmp_path, capsys):

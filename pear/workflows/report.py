@@ -372,20 +372,20 @@ def plot_curves(runs: list[Run], out_dir: Path, key: str = "test_success") -> li
 
 
 def ablation_axes(runs: list[Run]) -> dict[tuple[str, str, str], list[tuple[str, list[Run]]]]:
-    """(env, algo, field) -> the preset's runs and the runs that change only that field, by value: one
-    ablation figure each (a run that changes two fields belongs to no axis)."""
+    """(env, base, field) -> the base's runs and the runs that change only that field from it, by value: one
+    ablation figure each. The base is the preset, or the preset with other fields changed where at least two
+    runs share those changes and differ in the field (a sweep of q_thresh, all with relabel_normalize=false)."""
     axes: dict[tuple[str, str, str], list[tuple[str, list[Run]]]] = {}
     groups = group(runs)
     for (env, label), members in groups.items():
-        base, *diffs = label.split("+")
-        if len(diffs) != 1:
-            continue
-        name = diffs[0].split("=", 1)[0]
-        axes.setdefault((env, base, name), []).append((label, members))
+        algo, *diffs = label.split("+")
+        for i, diff in enumerate(diffs):
+            base = "+".join([algo, *diffs[:i], *diffs[i + 1:]])
+            axes.setdefault((env, base, diff.split("=", 1)[0]), []).append((label, members))
     for (env, base, _), entries in axes.items():
         if (env, base) in groups:
             entries.insert(0, (base, groups[(env, base)]))
-    return axes
+    return {key: entries for key, entries in axes.items() if "+" not in key[1] or len(entries) >= 2}
 
 
 def plot_ablations(runs: list[Run], out_dir: Path) -> list[tuple[Path, str]]:
