@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 
 import typer
 
-from pear_cli.common import DEVICE_HELP, out_console, print_json
+from pear_cli.common import DEVICE_HELP, out_console, parse_sets, print_json
 
 
 def register(app: typer.Typer) -> None:
@@ -19,13 +20,17 @@ def relabel(
     out: Path = typer.Option(..., "--out", "-o", help="Output D_g HDF5 file (never one of the inputs)."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing output file."),
     device: str = typer.Option("auto", "--device", help=DEVICE_HELP),
-    as_json: bool = typer.Option(False, "--json", help="Print a JSON summary."),
+    sets: Optional[list[str]] = typer.Option(None, "--set", help="Change a relabel setting for this cut, KEY=VALUE (e.g. "
+                                   "relabel_reach=10, q_thresh=50, relabel_window=-1); repeatable."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
 ) -> None:
-    """Relabel demos with the run's checkpoint (its relabel settings) and write D_g with the Q values used."""
+    """Relabel demos with the run's checkpoint (its relabel settings, or --set's) and write D_g with the Q
+    values used; prints subgoals per demo, mean segment length and why segments ended."""
     from pear.learn.device import resolve_device
     from pear.workflows.relabel import relabel_run
 
-    summary = relabel_run(run, demos, out, device=resolve_device(device), overwrite=overwrite)
+    summary = relabel_run(run, demos, out, device=resolve_device(device), overwrite=overwrite,
+                          sets=parse_sets(sets))
     if as_json:
         print_json(summary)
     else:

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pear.errors import UsageError
-from pear.learn.relabel import (DemoArrays, ScoreRecorder, adaptive_subgoals, adaptive_subgoals_many, build_subgoal_data,
-                          fixed_window_subgoals)
+from pear.learn.relabel import (DemoArrays, ScoreRecorder, Segments, adaptive_subgoals, adaptive_subgoals_many,
+                                build_subgoal_data, fixed_window_segments, reach_threshold, single_segment)
 
 
 def by_distance(init: int, cand: np.ndarray) -> np.ndarray:
@@ -56,7 +56,7 @@ def test_constant_scores_count_as_reachable():
 
 def test_two_state_demo():
     assert adaptive_subgoals(by_distance, 2, 10.0) == [1]
-    assert fixed_window_subgoals(2, 5) == [1]
+    assert fixed_window_segments(2, 5).subgoals == [[1]]
 
 
 @pytest.mark.parametrize("kwargs", [{"choose": "middle"}, {"max_window": 0}])
@@ -72,12 +72,39 @@ def test_bad_length_and_bad_score():
         adaptive_subgoals(lambda i, c: np.zeros(len(c) + 1), 5, 0.0)
 
 
-def test_fixed_window():
-    assert fixed_window_subgoals(10, 3) == [3, 6, 9]
-    assert fixed_window_subgoals(10, 4) == [4, 8, 9]
-    assert fixed_window_subgoals(10, 20) == [9]
-    with pytest.raises(UsageError):
-        fixed_window_subgoals(10, 0)
+def test_fixed_window_and_single_segment():
+    assert fixed_window_segments(10, 3) == Segments([[3, 6, 9]], [["cap", "cap", "end"]])
+    assert fixed_window_segments(10, 4) == Segments([[4, 8, 9]], [["cap", "cap", "end"]])
+    assert fixed_window_segments(10, 20) == Segments([[9]], [["end"]])
+    assert single_segment(10) == Segments([[9]], [["end"]])
+    for bad in (lambda: fixed_window_segments(10, 0), lambda: single_segment(1)):
+        with pytest.raises(UsageError):
+            bad()
+
+
+def test_why_each_segment_ended_and_the_statistics_hand_counted():
+    """Two demos by the distance critic, raw threshold -3.5 (3 steps pass), cap 5:
+    demo of 10 states: 0 -> 3 (threshold at 4), 3 -> 6 (threshold), 6 -> 9 (candidates 7, 8, 9 all pass: end);
+    demo of 14 states, cap 2: 0 -> 2 (cap), 2 -> 4, ... 10 -> 12 (cap), 12 -> 13 (end)."""
+    many = lambda reqs: [by_distance(i, c) for _, i, c in reqs]
+    a = adaptive_subgoals_many(many, [10], -3.5, normalize=False, max_window=5)
+    assert a == Segments([[3, 6, 9]], [["threshold", "threshold", "end"]])
+    b = adaptive_subgoals_many(many, [14], -3.5, normalize=False, max_window=2)
+    assert b == Segments([[2, 4, 6, 8, 10, 12, 13]], [["cap"] * 6 + ["end"]])
+    both = adaptive_subgoals_many(many, [10, 14], -3.5, normalize=False, max_window=None)
+    assert both.subgoals == [[3, 6, 9], [3, 6, 9, 12, 13]]
+    assert both.ends == [["threshold", "threshold", "end"], ["threshold"] * 4 + ["end"]]
+    # statistics over a + b: subgoals 3 and 7 per demo; segments 3,3,3 and 2,2,2,2,2,2,1 (10 segments, 22 steps)
+    st = (a + b).stats()
+    assert st == {"demos": 2, "subgoals_mean": 5.0, "subgoals_min": 3, "subgoals_max": 7, "segment_mean": 2.2,
+                  "ended_threshold": 0.2, "ended_cap": 0.6, "ended_end": 0.2}
+
+
+def test_reach_threshold_in_steps():
+    """k steps of -1 rewards discounted by gamma: -(1 - gamma^k) / (1 - gamma)."""
+    assert reach_threshold(1, 0.98) == pytest.approx(-1.0)
+    assert reach_threshold(3, 0.5) == pytest.approx(-(1 + 0.5 + 0.25))
+    assert reach_threshold(15, 0.98) == pytest.approx(-13.07, abs=0.01)  # the maze's raw -13 is about 15 steps
 
 
 @pytest.mark.parametrize("normalize,thresh,window", [(True, 40.0, None), (False, -0.6, 6), (True, 0.0, 4)])
@@ -95,7 +122,7 @@ def test_lockstep_driver_matches_per_demo(normalize, thresh, window):
     many.calls = 0
     kw = dict(normalize=normalize, max_window=window)
     expect = [adaptive_subgoals(one(d), n, thresh, **kw) for d, n in enumerate(lengths)]
-    got = adaptive_subgoals_many(many, lengths, thresh, **kw)
+    got = adaptive_subgoals_many(many, lengths, thresh, **kw).subgoals
     assert got == expect
     assert many.calls == max(len(s) for s in expect)  # one batched call per round
     for subs, n in zip(got, lengths):
@@ -105,7 +132,7 @@ def test_lockstep_driver_matches_per_demo(normalize, thresh, window):
 def test_recorder_keeps_every_request():
     rec = ScoreRecorder()
     many = rec(lambda reqs: [by_distance(i, c) for _, i, c in reqs])
-    subs = adaptive_subgoals_many(many, [10, 5], -3.5, normalize=False)
+    subs = adaptive_subgoals_many(many, [10, 5], -3.5, normalize=False).subgoals
     assert subs == [[3, 6, 9], [3, 4]]
     assert [c[0] for c in rec.calls[0]] == [0, 3, 6]
     np.testing.assert_array_equal(rec.calls[1][0][2], [-1, -2, -3, -4])

@@ -265,8 +265,8 @@ def test_subgoal_scorer_matches_direct_critic_calls(demos, tmp_path, action):
     x = low.inputs(np.repeat(d.obs[init:init + 1], 3, 0), d.ag[cand])
     a = low.mean_action(low.inputs(d.obs[cand - 1], d.ag[cand]) if action == "prev" else x)
     np.testing.assert_allclose(got, low.sac.q_values(x, a).numpy(), rtol=1e-5, atol=1e-6)
-    lists = [agent.subgoal_lists(mode) for mode in ("lockstep", "per_demo", "per_candidate")]
-    assert lists[0] == lists[1] == lists[2]
+    cuts = [agent.segments(mode) for mode in ("lockstep", "per_demo", "per_candidate")]
+    assert cuts[0] == cuts[1] == cuts[2]
 
 
 def test_show_config_prints_the_resolved_fields_and_trains_nothing(capsys, tmp_path, monkeypatch):

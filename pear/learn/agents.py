@@ -22,8 +22,8 @@ from pear.errors import UsageError
 from pear.learn.normalizer import Normalizer
 from pear.learn.config import TrainConfig
 from pear.learn.regularizers import GAILTerm, MarginTerm, make_terms
-from pear.learn.relabel import (DemoArrays, ManyScore, SubgoalData, adaptive_subgoals, adaptive_subgoals_many,
-                          build_subgoal_data, fixed_window_subgoals)
+from pear.learn.relabel import (DemoArrays, ManyScore, Segments, SubgoalData, adaptive_subgoals_many,
+                                build_subgoal_data, fixed_window_segments, reach_threshold, single_segment)
 from pear.learn.sac import SAC, SACConfig
 
 CPU = torch.device("cpu")
@@ -262,8 +262,9 @@ class _AgentBase:
             return {**b, "obs": obs, "goal": goal, "next_obs": nxt, "act": np.asarray(act, np.float32)}
         level.augment = augment
 
-    def repopulate(self) -> None:
-        pass
+    def repopulate(self) -> dict[str, Any] | None:
+        """Rebuild the subgoal data where the agent has any; its statistics (None: nothing rebuilt)."""
+        return None
 
     def state_dict(self) -> dict[str, Any]:
         return {"levels": [lv.state_dict() for lv in self.levels]}
@@ -513,37 +514,50 @@ class HierarchicalAgent(_AgentBase):
         w = self.cfg.relabel.cap
         return None if w < 0 else (w or self.spec.c)
 
-    def subgoal_lists(self, mode: str = "lockstep", recorder: Callable | None = None) -> list[list[int]]:
-        """Subgoal indices per demo. ``mode``: "lockstep" (one critic call per round over all demos, the
+    def threshold(self) -> float:
+        """The adaptive threshold as the rule compares it: ``reach`` steps as a raw critic value, else q_thresh."""
+        r = self.cfg.relabel
+        return reach_threshold(r.reach, self.cfg.sac.gamma) if r.reach > 0 else r.q_thresh
+
+    def segments(self, mode: str = "lockstep", recorder: Callable | None = None) -> Segments:
+        """Where each demo is cut and why. ``mode``: "lockstep" (one critic call per round over all demos, the
         default), "per_demo" (one call per (demo, start index)) or "per_candidate" (one call per
-        candidate: the naive loop the relabel benchmark compares against); all give the same subgoals."""
+        candidate: the naive loop the relabel benchmark compares against); all give the same segments."""
         cfg = self.cfg
-        if cfg.relabel.mode == "fixed":
-            return [fixed_window_subgoals(len(d), cfg.relabel.window or self.spec.c) for d in self.demos]
+        if cfg.relabel.mode in ("fixed", "single"):
+            one = (lambda n: fixed_window_segments(n, cfg.relabel.window or self.spec.c)) \
+                if cfg.relabel.mode == "fixed" else single_segment
+            return sum((one(len(d)) for d in self.demos), Segments([], []))
         score_many = self.subgoal_scorer()
         if recorder is not None:
             score_many = recorder(score_many)
-        kw = dict(normalize=cfg.relabel.normalize, choose=cfg.relabel.choose, max_window=self.window_cap())
+        raw = cfg.relabel.reach > 0 or not cfg.relabel.normalize
+        kw = dict(normalize=not raw, choose=cfg.relabel.choose, max_window=self.window_cap())
+        lengths = [len(d) for d in self.demos]
         if mode == "lockstep":
-            return adaptive_subgoals_many(score_many, [len(d) for d in self.demos], cfg.relabel.q_thresh, **kw)
+            return adaptive_subgoals_many(score_many, lengths, self.threshold(), **kw)
         if mode == "per_demo":
-            one = lambda d: (lambda init, c: score_many([(d, init, c)])[0])
+            one_demo = lambda d: (lambda reqs: [score_many([(d, init, c)])[0] for _, init, c in reqs])
         elif mode == "per_candidate":
-            one = lambda d: (lambda init, c: np.concatenate([score_many([(d, init, c[i:i + 1])])[0]
-                                                             for i in range(len(c))]))
+            one_demo = lambda d: (lambda reqs: [np.concatenate([score_many([(d, init, c[i:i + 1])])[0]
+                                                                for i in range(len(c))]) for _, init, c in reqs])
         else:
             raise ValueError(f"unknown relabel mode {mode!r}")
-        return [adaptive_subgoals(one(i), len(d), cfg.relabel.q_thresh, **kw) for i, d in enumerate(self.demos)]
+        return sum((adaptive_subgoals_many(one_demo(i), [n], self.threshold(), **kw) for i, n in enumerate(lengths)),
+                   Segments([], []))
 
-    def repopulate(self) -> None:
-        """Clear and rebuild D_g (Algorithm 2) and the expert rows of both levels from it."""
+    def repopulate(self) -> dict[str, float] | None:
+        """Clear and rebuild D_g (Algorithm 2) and the expert rows of both levels from it; the statistics of
+        the new cut (:meth:`Segments.stats`, with the subgoals of demo 0), or None where nothing was rebuilt."""
         if self.cfg.relabel.mode == "none" or not self.demos:
-            return
-        if self.dg is not None and self.cfg.relabel.mode == "fixed":
-            return
+            return None
+        if self.dg is not None and self.cfg.relabel.mode in ("fixed", "single"):
+            return None
         t0 = time.perf_counter()
-        self.set_subgoal_data(build_subgoal_data(self.demos, self.subgoal_lists(), self.spec.reward_fn))
+        cut = self.segments()
+        self.set_subgoal_data(build_subgoal_data(self.demos, cut.subgoals, self.spec.reward_fn))
         self.relabel_seconds += time.perf_counter() - t0
+        return {**cut.stats(), "demo0_subgoals": cut.subgoals[0]}
 
     def set_subgoal_data(self, dg: SubgoalData) -> None:
         self.dg = dg

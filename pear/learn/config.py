@@ -94,9 +94,14 @@ class RelabelConfig:
     """Subgoal supervision from the demos: the dataset D_g and how it is rebuilt (SPEC §4)."""
 
     mode: str = _f("adaptive", "subgoal supervision: adaptive (the critic's reachability), fixed (every k "
-                   "steps), none", flat="relabel", choices=("adaptive", "fixed", "none"))
+                   "steps), single (each demo one segment, its last state the subgoal), none", flat="relabel",
+                   choices=("adaptive", "fixed", "single", "none"))
     window: int = _f(0, "k of mode=fixed in env steps; 0 = c", ge=0)
-    q_thresh: float = _f(0.0, "adaptive threshold Q_thresh (on the normalised scale unless normalize=false)")
+    q_thresh: float = _f(0.0, "adaptive threshold Q_thresh: on the normalised scale [0, 100] (normalize=true), "
+                         "else a raw critic value in [-1/(1-gamma), 0]")
+    reach: int = _f(0, "adaptive threshold in steps: a candidate fails when the low-level critic expects more "
+                    "than this many steps to reach it (raw Q < -(1-gamma^k)/(1-gamma)); 0 = use q_thresh",
+                    flat="relabel_reach", ge=0, le=100_000)
     normalize: bool = _f(True, "normalise each demo's scores to [0, 100] before the threshold (paper)",
                          flat="relabel_normalize")
     choose: str = _f("last_reachable", "subgoal at a failing score: last_reachable (paper) or first_failing "
@@ -104,7 +109,7 @@ class RelabelConfig:
     action: str = _f("prev", "action scored: prev = pi_L(s_{i-1}, s_i) (paper), init = pi_L(s_init, s_i) "
                      "(authors' code)", flat="relabel_action", choices=("prev", "init"))
     cap: int = _f(0, "most candidates per segment; 0 = c (authors' code), -1 = no cap (paper)",
-                  flat="relabel_window", ge=-1)
+                  flat="relabel_window", ge=-1, le=100_000)
     repopulate_every: int = _f(2500, "rebuild D_g with the current critic every p env steps; 0 = build once", ge=0)
 
 
@@ -190,7 +195,7 @@ class TrainConfig:
         for name, value in values.items():
             group, attr = FIELDS[name]
             (groups[group] if group else top)[attr] = value
-        return cls(**top, **{g: GROUP_TYPES[g](**kw) for g, kw in groups.items()})
+        return check_together(cls(**top, **{g: GROUP_TYPES[g](**kw) for g, kw in groups.items()}))
 
 
 #: the nested groups of TrainConfig and their classes
@@ -259,6 +264,21 @@ def check(values: dict[str, Any]) -> dict[str, Any]:
                 what = "each width" if isinstance(value, tuple) else "it"
                 raise UsageError(f"bad value for {key}: {value!r}; {what} must be {bounds(key)}")
     return values
+
+
+def check_together(cfg: TrainConfig) -> TrainConfig:
+    """The ranges that depend on another field: the adaptive threshold on its own scale. UsageError naming
+    both fields."""
+    r = cfg.relabel
+    if r.mode == "adaptive" and r.reach == 0:
+        if r.normalize and not 0 <= r.q_thresh <= 100:
+            raise UsageError(f"bad value for q_thresh: {spelled(r.q_thresh)}; with relabel_normalize=true it must be "
+                             ">= 0 and <= 100 (the normalised scale)")
+        q_min = -1.0 / (1.0 - cfg.sac.gamma)
+        if not r.normalize and not q_min - 1e-9 * abs(q_min) <= r.q_thresh <= 0:
+            raise UsageError(f"bad value for q_thresh: {spelled(r.q_thresh)}; with relabel_normalize=false it must be "
+                             f">= {q_min:.4g} and <= 0 (a raw critic value at gamma {spelled(cfg.sac.gamma)})")
+    return cfg
 
 
 def flatten(d: dict[str, Any]) -> dict[str, Any]:

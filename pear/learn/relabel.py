@@ -1,8 +1,8 @@
 """Subgoal relabeling of expert demonstrations (the paper's Algorithm 1) and the subgoal dataset D_g.
 
 :func:`adaptive_subgoals` is the selection rule alone, over an abstract ``score(init, candidates)``
-(the low-level critic in training, anything in tests); :func:`fixed_window_subgoals` is the relay /
-fixed-window rule of the RPL-style baselines; :func:`build_subgoal_data` turns chosen subgoal indices
+(the low-level critic in training, anything in tests); :func:`fixed_window_segments` is the relay /
+fixed-window rule of the RPL-style baselines, :func:`single_segment` the whole demo as one segment; :func:`build_subgoal_data` turns chosen subgoal indices
 into the high-level rows of D_g and the low-level expert rows that go with them.
 
 Switches of SPEC §4 and where they live:
@@ -17,7 +17,12 @@ Switches of SPEC §4 and where they live:
   so the paper's Q_thresh = 0 turns adaptive relabeling into a fixed window of ``max_window`` (or a single
   segment without a cap); ``normalize=False`` compares raw critic values with ``q_thresh`` instead;
 - the action in the score (paper: a_i = pi_L(s_{i-1}, s_i); code: pi_L(s_init, s_i)) is chosen by the
-  caller that builds ``score`` (see ``pear.learn.agents.HierarchicalAgent.subgoal_scorer``).
+  caller that builds ``score`` (see ``pear.learn.agents.HierarchicalAgent.subgoal_scorer``);
+- a threshold in steps: :func:`reach_threshold` turns "reachable within k steps" into the raw critic value
+  it means under rewards of -1 per step.
+
+Every cut is a :class:`Segments`: the subgoal indices and why each segment ended (the threshold fired, the
+window cap was hit, or the demo ended), whose :meth:`Segments.stats` are what training logs per re-population.
 """
 
 from __future__ import annotations
@@ -32,6 +37,8 @@ from pear.errors import UsageError
 Score = Callable[[int, np.ndarray], np.ndarray]
 ManyScore = Callable[[list[tuple[int, int, np.ndarray]]], list[np.ndarray]]
 CHOICES = ("last_reachable", "first_failing")
+#: why a segment ended: the threshold fired, the window cap (or fixed window) was reached, the demo ended
+ENDS = ("threshold", "cap", "end")
 #: relative score range below which all candidates of a call count as equal (and reachable)
 SPAN_TOL = 1e-5
 
@@ -46,9 +53,9 @@ def _check(length: int, choose: str, max_window: int | None) -> None:
 
 
 def _choose(values: list[np.ndarray], counts: np.ndarray, q_thresh: float, normalize: bool,
-            choose: str) -> np.ndarray:
+            choose: str) -> tuple[np.ndarray, np.ndarray]:
     """The rule of Algorithm 1 for one round of open segments at once: the offset of each segment's
-    subgoal among its candidates. ``values[r]`` are the ``counts[r]`` scores of segment r; padded to one
+    subgoal among its candidates, and whether the threshold fired. ``values[r]`` are the ``counts[r]`` scores of segment r; padded to one
     (rows, max count) array so normalising, thresholding and choosing are a few numpy calls per round."""
     for v, n in zip(values, counts):
         if np.shape(v)[0] != n:
@@ -68,7 +75,37 @@ def _choose(values: list[np.ndarray], counts: np.ndarray, q_thresh: float, norma
     failing = (v < q_thresh) & valid
     first = failing.argmax(1)
     late = first - 1 if choose == "last_reachable" else first
-    return np.where(~failing.any(1), counts - 1, np.where(first == 0, 0, late))
+    fired = failing.any(1)
+    return np.where(~fired, counts - 1, np.where(first == 0, 0, late)), fired
+
+
+def reach_threshold(steps: float, gamma: float) -> float:
+    """The raw critic value of a subgoal ``steps`` steps away under rewards of -1 per step and discount
+    ``gamma``: -(1 - gamma^k) / (1 - gamma). A candidate scored below it is expected to take longer."""
+    return -(1.0 - gamma ** steps) / (1.0 - gamma)
+
+
+@dataclass
+class Segments:
+    """Where relabeling cut each demo: subgoal indices (increasing, ending at the demo's last state) and,
+    per segment, why it ended (one of :data:`ENDS`)."""
+
+    subgoals: list[list[int]]
+    ends: list[list[str]]
+
+    def __add__(self, other: "Segments") -> "Segments":
+        return Segments(self.subgoals + other.subgoals, self.ends + other.ends)
+
+    def stats(self) -> dict[str, float]:
+        """What a re-population did: subgoals per demo (mean, min, max), mean segment length in steps and
+        the share of segments that each reason ended."""
+        counts = np.array([len(s) for s in self.subgoals])
+        lengths = np.concatenate([np.diff([0, *s]) for s in self.subgoals])
+        ends = [e for demo in self.ends for e in demo]
+        return {"demos": len(self.subgoals), "subgoals_mean": round(float(counts.mean()), 4),
+                "subgoals_min": int(counts.min()), "subgoals_max": int(counts.max()),
+                "segment_mean": round(float(lengths.mean()), 4),
+                **{f"ended_{e}": round(ends.count(e) / len(ends), 4) for e in ENDS}}
 
 
 def adaptive_subgoals(score: Score, length: int, q_thresh: float, *, normalize: bool = True,
@@ -82,11 +119,11 @@ def adaptive_subgoals(score: Score, length: int, q_thresh: float, *, normalize: 
     """
     many = lambda requests: [score(init, c) for _, init, c in requests]
     return adaptive_subgoals_many(many, [length], q_thresh, normalize=normalize, choose=choose,
-                                  max_window=max_window)[0]
+                                  max_window=max_window).subgoals[0]
 
 
 def adaptive_subgoals_many(score_many: ManyScore, lengths: Sequence[int], q_thresh: float, *, normalize: bool = True,
-                           choose: str = "last_reachable", max_window: int | None = None) -> list[list[int]]:
+                           choose: str = "last_reachable", max_window: int | None = None) -> Segments:
     """:func:`adaptive_subgoals` for many demos in lockstep: each round asks ``score_many`` for the open
     segment of every unfinished demo at once, as ``[(demo, init, candidates), ...]`` -> list of scores, so
     a whole re-population costs one batched critic call per round instead of one per (demo, segment)."""
@@ -94,27 +131,37 @@ def adaptive_subgoals_many(score_many: ManyScore, lengths: Sequence[int], q_thre
         _check(n, choose, max_window)
     lengths_ = np.asarray(lengths, dtype=np.int64)
     init = np.zeros(len(lengths_), dtype=np.int64)
-    out: list[list[int]] = [[] for _ in lengths_]
+    out = Segments([[] for _ in lengths_], [[] for _ in lengths_])
     open_ = np.flatnonzero(init < lengths_ - 1)
     while open_.size:
         stop = lengths_[open_] if max_window is None else np.minimum(lengths_[open_], init[open_] + 1 + max_window)
         requests = [(int(d), int(i), np.arange(i + 1, e)) for d, i, e in zip(open_, init[open_], stop)]
-        offset = _choose(score_many(requests), stop - init[open_] - 1, q_thresh, normalize, choose)
+        offset, fired = _choose(score_many(requests), stop - init[open_] - 1, q_thresh, normalize, choose)
+        capped = stop < lengths_[open_]
         init[open_] += 1 + offset
-        for d in open_:
-            out[d].append(int(init[d]))
+        for d, f, cap in zip(open_, fired, capped):
+            out.subgoals[d].append(int(init[d]))
+            out.ends[d].append("threshold" if f else "cap" if cap else "end")
         open_ = open_[init[open_] < lengths_[open_] - 1]
     return out
 
 
-def fixed_window_subgoals(length: int, k: int) -> list[int]:
-    """Every k-th state as a subgoal: ``k, 2k, ...`` ending with ``length - 1`` (relay relabeling)."""
+def fixed_window_segments(length: int, k: int) -> Segments:
+    """Every k-th state as a subgoal: ``k, 2k, ...`` ending with ``length - 1`` (relay relabeling); each
+    segment but the last ends at the window, which counts as the cap."""
     if k < 1:
         raise UsageError(f"window k must be >= 1, got {k}")
     if length < 2:
         raise UsageError(f"a demo needs at least 2 states to relabel, got {length}")
-    out = list(range(k, length - 1, k))
-    return out + [length - 1]
+    subs = list(range(k, length - 1, k)) + [length - 1]
+    return Segments([subs], [["cap"] * (len(subs) - 1) + ["end"]])
+
+
+def single_segment(length: int) -> Segments:
+    """The whole demo as one segment: its last state is the only subgoal."""
+    if length < 2:
+        raise UsageError(f"a demo needs at least 2 states to relabel, got {length}")
+    return Segments([[length - 1]], [["end"]])
 
 
 @dataclass

@@ -21,6 +21,8 @@ ENV_FILE = "env.json"
 #: what its demo file held (``pear dataset info --json``: counts and the collection settings, e.g. a share of
 #: noisy episodes), for reports to tell a run on other demos from the preset's seeds
 DEMOS_FILE = "demos.json"
+#: the achieved goals of the run's first demo, whose cuts each re-population's statistics list (demo0_subgoals)
+DEMO0_FILE = "demo0.json"
 #: where the run came from: revision, library versions, machine (one entry per start; pear.learn.provenance)
 PROVENANCE = "provenance.json"
 

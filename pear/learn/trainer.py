@@ -31,7 +31,7 @@ from pear.learn.forked import ForkedCall
 from pear.learn.config import TrainConfig
 from pear.learn.demo_files import demo_env_kwargs, needs_demos  # noqa: F401 (demo_env_kwargs: part of this API)
 from pear.learn.relabel import DemoArrays
-from pear.learn.run_folder import (CHECKPOINT, CONFIG, DEMOS_FILE, ENV_FILE, METRICS, SNAPSHOTS, add_provenance,
+from pear.learn.run_folder import (CHECKPOINT, CONFIG, DEMO0_FILE, DEMOS_FILE, ENV_FILE, METRICS, SNAPSHOTS, add_provenance,
                                    atomic_save, atomic_write_text, read_config, snapshot_path, write_metrics)
 from pear.outputs import OutputLock, remove_stale_in
 from pear.splits import SPLIT_SIZE
@@ -119,12 +119,14 @@ class Trainer:
         self._eval_job: ForkedCall | None = None
         self._losses: dict[str, list[float]] = {}
         self._train_success: list[float] = []
+        self._relabel_log: list[dict[str, Any]] = []  # re-populations since the last metrics row
 
     # ------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict[str, Any]:
         return {"config": json.loads(self.cfg.to_json()), "agent": self.agent.state_dict(),
                 "counters": {"env_steps": self.env_steps, "episodes": self.episodes, "next_eval": self.next_eval,
-                             "next_repop": self.next_repop, "wall": self.wall, "pending_eval": self.pending_eval},
+                             "next_repop": self.next_repop, "wall": self.wall, "pending_eval": self.pending_eval,
+                             "relabel_log": self._relabel_log},
                 "metrics": self.metrics, "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
                 "relabel_seconds": getattr(self.agent, "relabel_seconds", 0.0)}
 
@@ -134,6 +136,7 @@ class Trainer:
         self.env_steps, self.episodes = c["env_steps"], c["episodes"]
         self.next_eval, self.next_repop, self.wall = c["next_eval"], c["next_repop"], c["wall"]
         self.pending_eval = bool(c.get("pending_eval", False))  # the agent is as it was at that row's grid point
+        self._relabel_log = list(c.get("relabel_log", []))
         self.metrics = list(state["metrics"])
         self.rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
@@ -196,8 +199,10 @@ class Trainer:
             "rollout_success": float(np.mean(self._train_success)) if self._train_success else float("nan"),
         }
         row.update({k: float(np.mean(v)) for k, v in sorted(self._losses.items())})
+        if self._relabel_log:
+            row["relabel"] = self._relabel_log
         row.update(wall_time=round(self.wall, 2), relabel_time=round(getattr(self.agent, "relabel_seconds", 0.0), 3))
-        self._losses, self._train_success = {}, []
+        self._losses, self._train_success, self._relabel_log = {}, [], []
         return _no_nan(row)
 
     def _start_eval(self) -> None:
@@ -215,12 +220,17 @@ class Trainer:
         self._publish(self.metrics[-1])
 
     def _publish(self, row: dict[str, Any]) -> None:
-        """A completed metrics row's numbers to TensorBoard (when asked for), at the row's env steps."""
+        """A completed metrics row's numbers to TensorBoard (when asked for), at the row's env steps; each
+        re-population's statistics as ``relabel/<name>`` at its own env steps."""
         if self._board is None:
             return
         for key, value in row.items():
             if isinstance(value, (int, float)) and not isinstance(value, bool) and key not in ("step", "env_steps"):
                 self._board.add_scalar(key, value, global_step=row["env_steps"])
+        for entry in row.get("relabel", []):
+            for key, value in entry.items():
+                if isinstance(value, (int, float)) and key != "env_steps":
+                    self._board.add_scalar(f"relabel/{key}", value, global_step=entry["env_steps"])
         self._board.flush()
 
     def _collect_eval(self, block: bool, progress: Callable[[int, dict | None], None] | None) -> None:
@@ -261,6 +271,11 @@ class Trainer:
         if cfg.demos and Path(cfg.demos).is_file():
             from pear.data.hdf5 import describe
             atomic_write_text(self.out / DEMOS_FILE, json.dumps(describe(cfg.demos), sort_keys=True))
+        if cfg.structure.levels == 2 and cfg.relabel.mode != "none" and self.demos:
+            # the demo whose cuts every metrics row's relabel entries list (demo0_subgoals), for pictures
+            d = self.demos[0]
+            atomic_write_text(self.out / DEMO0_FILE, json.dumps({"achieved_goal": np.round(d.ag, 5).tolist(),
+                                                                 "desired_goal": np.round(d.goal[0], 5).tolist()}))
         add_provenance(self.out, provenance.record(cfg.threads, self.device))
         t0 = time.perf_counter() - self.wall
         if self.pending_eval:  # resumed from a checkpoint written while its row's evaluation ran
@@ -280,7 +295,9 @@ class Trainer:
         p = cfg.relabel.repopulate_every
         while True:
             if self.env_steps >= self.next_repop and (self.next_repop == 0 or p > 0):
-                self.agent.repopulate()
+                stats = self.agent.repopulate()
+                if stats is not None:
+                    self._relabel_log.append({"env_steps": self.env_steps, **stats})
                 self.next_repop = self.env_steps + p if p > 0 else float("inf")
             if self.env_steps >= self.next_eval and self.env_steps < cfg.steps:
                 self._collect_eval(True, progress)

@@ -122,12 +122,12 @@ def bench_relabel(env: str, demos_path: str, algo: str = "pear-irl", preset: str
     for _ in range(repeats):
         for mode in modes:
             t0 = time.perf_counter()
-            results[mode] = agent.subgoal_lists(mode)
+            results[mode] = agent.segments(mode).subgoals
             times[mode].append(time.perf_counter() - t0)
     med = {m: float(np.median(v)) for m, v in times.items()}
     agree = {m: float(np.mean([a == b for a, b in zip(results[m], results["per_candidate"])])) for m in modes[:2]}
     seg = np.concatenate([np.diff([0, *s]) for s in results["lockstep"]])
-    return {"env": env, "demos": len(demos), "max_window": agent.window_cap(), "q_thresh": cfg.relabel.q_thresh,
+    return {"env": env, "demos": len(demos), "max_window": agent.window_cap(), "q_thresh": agent.threshold(),
             "normalize": cfg.relabel.normalize, "mean_segment": float(seg.mean()),
             "seconds_lockstep": med["lockstep"], "seconds_per_demo": med["per_demo"],
             "seconds_per_candidate": med["per_candidate"],
