@@ -4,13 +4,14 @@
 #   bash scripts/campaign.sh SUITE [REV]     e.g.  bash scripts/campaign.sh paper-table
 #
 # SUITE is one of the job lists below (paper-table, paper-table-attempts, paper-preset, preset-pairs,
-# baselines, ablations); REV a commit (default HEAD). The commit is checked out in its own git worktree with
+# baselines, ablations, relabel-modes); REV a commit (default HEAD). The commit is checked out in its own git worktree with
 # its own .venv (edits in progress here cannot reach a running job), demos are collected there with
 # `pear collect` (100 train-split demos per env the suite trains on, seed 0, and the sub-optimal files the
 # ablations name), and the jobs run JOBS at a time (default 2, one torch thread each; JOBS=1 gives the one
 # job both threads), with --preset cpu, but for the paper-preset suite: --preset paper, one job alone. A
 # job whose run folder holds a finished run is skipped, a killed one is continued with --resume. As soon as
-# a job finishes, its config.json, env.json, metrics.jsonl, provenance.json and demos.json are copied to
+# a job finishes, its config.json, env.json, metrics.jsonl, provenance.json, demos.json and demo0.json (where
+# the trainer wrote it) are copied to
 # results/SUITE/<algo>-<env>[-<variant>]-s<seed>/ of this checkout and committed (that path only). Rerun the
 # same command to continue after a kill or on a fresh machine: harvested runs are skipped. CAMPAIGN_UNTIL
 # (a time `date -d` reads, e.g. 08:10) starts no job after it and lets the running ones finish, so that a
@@ -26,6 +27,8 @@ UNTIL=$( [ -z "${CAMPAIGN_UNTIL:-}" ] || date -d "$CAMPAIGN_UNTIL" +%s 2>/dev/nu
   echo "error: CAMPAIGN_UNTIL=$CAMPAIGN_UNTIL is not a time (e.g. 08:10, or 2026-12-22 08:10)" >&2; exit 2; }
 PRESET=cpu
 ENVS="pick maze bin hollow rope kitchen"
+# adaptive relabeling's threshold in steps of reach (why this value: docs/learning.md), with no window cap
+REACH=20
 
 # --- the suites: one job per line, "env algo seed variant demos [pear-train arguments]"; variant "-" for
 # the preset itself, demos "-" for data/<env>_demos.h5 (else data/<demos>_demos.h5)
@@ -73,6 +76,15 @@ suite_paper_table_attempts() {  # principled attempts where a paper-table cell f
   for seed in 1 2; do echo "bin pear-irl $seed ilhighbc - --set il_high=bc"; done  # seed 0 gained: is it the seed?
 }
 
+suite_relabel_modes() {  # the three ways to cut a demo into subgoals; the fixed window is the paper table
+  local adaptive="--set relabel_reach=$REACH --set relabel_window=-1"
+  for seed in 0 1 2; do for env in pick maze bin hollow; do for algo in pear-irl pear-bc; do
+    echo "$env $algo $seed adaptive - $adaptive"; done; done
+    [ "$seed" = 0 ] && for env in pick maze bin hollow; do echo "$env pear-irl 0 single - --set relabel=single"; done
+  done
+  for seed in 1 2; do echo "pick pear-irl $seed single - --set relabel=single"; done
+}
+
 suite_paper_preset() {  # the paper's own settings at the paper's length, one run alone on the machine
   for algo in pear-irl pear-bc; do echo "pick $algo 0 - -"; done
 }
@@ -99,7 +111,8 @@ case "$SUITE" in
   preset-pairs) list=suite_preset_pairs ;;
   baselines) list=suite_baselines ;;
   ablations) list=suite_ablations ;;
-  *) echo "error: unknown suite $SUITE (choose: paper-table, paper-table-attempts, paper-preset, preset-pairs, baselines, ablations)" >&2
+  relabel-modes) list=suite_relabel_modes ;;
+  *) echo "error: unknown suite $SUITE (choose: paper-table, paper-table-attempts, paper-preset, preset-pairs, baselines, ablations, relabel-modes)" >&2
      exit 2 ;;
 esac
 THREADS=$(( JOBS >= 2 ? 1 : 2 ))
@@ -146,6 +159,7 @@ run_job() {  # env algo seed variant demos [pear-train arguments]
   fi
   mkdir -p "$dest"
   cp "$src"/{config.json,env.json,metrics.jsonl,provenance.json} "$dest/"
+  [ ! -f "$src/demo0.json" ] || cp "$src/demo0.json" "$dest/"  # demo 0's states, for the segments picture
   # what the demo file held (a revision whose trainer does not write it: the same record, from the file)
   if [ -f "$src/demos.json" ]; then cp "$src/demos.json" "$dest/"
   elif ! .venv/bin/pear dataset info --json "data/${demos}_demos.h5" > "$dest/demos.json"; then

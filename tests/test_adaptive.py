@@ -120,3 +120,26 @@ def test_segments_add_and_compare():
     assert (a + b).subgoals == [[2], [1, 3]] and st["segment_mean"] == pytest.approx(5 / 3, abs=1e-4)
     assert (st["subgoals_mean"], st["ended_threshold"], st["ended_end"]) == (1.5, pytest.approx(1 / 3, abs=1e-4),
                                                                            pytest.approx(2 / 3, abs=1e-4))
+
+
+def test_the_report_draws_the_statistics_and_refuses_bad_ones(demos, tmp_path, capsys):
+    from pear.workflows.report import build_report, load_run
+
+    runs = tmp_path / "runs"
+    trainer = _trainer(demos, runs / "r", relabel_reach=3, relabel_window=-1, steps=240, eval_every=120)
+    rows = trainer.run()
+    entries = [e for r in rows for e in r.get("relabel", [])]
+    steps, means = load_run(runs / "r").series("relabel/subgoals_mean")
+    assert steps.tolist() == [0, 120, 240] and means.tolist() == [e["subgoals_mean"] for e in entries]
+    names = [Path(f).name for f in build_report([runs], tmp_path / "rep")["figures"]]
+    assert f"relabel_subgoals_mean_{ENV}.png" in names
+    assert any(n.startswith(f"demo_segments_{ENV}_") for n in names)
+    # a statistic that is no number is bad data (exit 3) with one line
+    met = runs / "r" / "metrics.jsonl"
+    bad = [json.loads(line) for line in met.read_text().splitlines()]
+    bad[1]["relabel"][0]["subgoals_mean"] = None
+    met.write_text("\n".join(json.dumps(r) for r in bad) + "\n")
+    capsys.readouterr()
+    assert cli(["report", str(runs), "--out", str(tmp_path / "rep2")]) == 3
+    err = capsys.readouterr().err.strip()
+    assert "row 2: relabel entry subgoals_mean is None" in err and len(err.splitlines()) == 1

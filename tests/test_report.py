@@ -111,10 +111,10 @@ def test_a_variant_label_spells_its_values_as_set_takes_them(tmp_path):
     """`+q_thresh=-10`, not `-10.0`; `false`, not `False`; widths as `512,512`: a label can be typed back."""
     make_run(tmp_path / "runs", "pick", "pear-irl", 0, [0.1, 0.2])
     cfg_file = tmp_path / "runs" / "pick-pear-irl-s0" / "config.json"
-    extra = {"q_thresh": -10.0, "q_normalize": False, "hidden": [512, 512], "psi": 0.005}
+    extra = {"q_thresh": -10.0, "relabel_normalize": False, "q_normalize": False, "hidden": [512, 512], "psi": 0.005}
     cfg_file.write_text(json.dumps({**json.loads(cfg_file.read_text()), **extra}))
     [row] = summary(find_runs([tmp_path / "runs"]))
-    assert row["algo"] == "pear-irl+hidden=512,512+psi=0.005+q_normalize=false+q_thresh=-10"
+    assert row["algo"] == "pear-irl+hidden=512,512+psi=0.005+q_normalize=false+q_thresh=-10+relabel_normalize=false"
 
 
 def test_runs_on_noisy_demos_are_a_variant_and_the_demo_files_path_is_not(tmp_path):

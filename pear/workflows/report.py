@@ -19,7 +19,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from pear.errors import DataError, UsageError
-from pear.learn.run_folder import CONFIG, DEMOS_FILE, ENV_FILE, METRICS, PROVENANCE, read_json
+from pear.learn.run_folder import CONFIG, DEMO0_FILE, DEMOS_FILE, ENV_FILE, METRICS, PROVENANCE, read_json
 from pear.outputs import atomic_output, check_output
 
 
@@ -34,7 +34,12 @@ class Run:
     provenance: list[dict[str, Any]] = field(default_factory=list)
 
     def series(self, key: str) -> tuple[np.ndarray, np.ndarray]:
-        """(env steps, values) over the grid and the final evaluation."""
+        """(env steps, values) over the grid and the final evaluation; ``relabel/<stat>`` reads the statistics
+        of every re-population of D_g instead (the metrics rows' relabel entries)."""
+        if key.startswith(RELABEL_PREFIX):
+            entries = relabel_entries(self)
+            return (np.array([e["env_steps"] for e in entries], dtype=float),
+                    np.array([e[key[len(RELABEL_PREFIX):]] for e in entries], dtype=float))
         rows = [r for r in self.rows if r.get(key) is not None]
         return (np.array([r["env_steps"] for r in rows], dtype=float),
                 np.array([r[key] for r in rows], dtype=float))
@@ -45,6 +50,14 @@ class Run:
             raise DataError(f"{self.path}: no {key!r} in metrics.jsonl")
         finals = [r for r in rows if r.get("final")]
         return float((finals or rows)[-1][key])
+
+
+RELABEL_PREFIX = "relabel/"
+
+
+def relabel_entries(run: Run) -> list[dict[str, Any]]:
+    """The statistics of each re-population of D_g, in order (runs from before they were logged: [])."""
+    return [e for r in run.rows for e in r.get("relabel", [])]
 
 
 def load_run(path: str | Path) -> Run:
@@ -98,6 +111,14 @@ def _row_problem(row: Any) -> str | None:
             continue
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
             return f"{key} is {v!r}, expected a number in [{lo}, {hi}]"
+    entries = row.get("relabel", [])
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        return f"relabel is {entries!r}, expected a list of re-population statistics"
+    for e in entries:
+        for key in ("env_steps", "subgoals_mean", "segment_mean"):
+            v = e.get(key)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                return f"relabel entry {key} is {v!r}, expected a number >= 0"
     return None
 
 
@@ -324,7 +345,8 @@ def _thousands():
 #: the y axis of each curve's metric
 YLABELS = {"test_success": "test success rate (held-out configurations)",
            "train_success": "train success rate (training configurations)",
-           "nonstationarity": "subgoal distance after c steps"}
+           "nonstationarity": "subgoal distance after c steps",
+           "relabel/subgoals_mean": "subgoals per demo in D_g (mean)"}
 
 
 def _plot_groups(groups: list[tuple[str, list[Run]]], key: str, title: str, path: Path) -> Path | None:
@@ -367,8 +389,78 @@ def plot_curves(runs: list[Run], out_dir: Path, key: str = "test_success") -> li
     by_env: dict[str, list[tuple[str, list[Run]]]] = {}
     for (env, algo), members in group(runs).items():
         by_env.setdefault(env, []).append((algo, members))
-    written = [_plot_groups(algos, key, env, out_dir / f"{key}_{env}.png") for env, algos in by_env.items()]
+    written = [_plot_groups(algos, key, env, out_dir / f"{key.replace('/', '_')}_{env}.png")
+               for env, algos in by_env.items()]
     return [w for w in written if w is not None]
+
+
+def plot_relabel(runs: list[Run], out_dir: Path) -> list[Path]:
+    """One figure per env whose runs logged re-populations: mean subgoals per demo over training."""
+    logged = [r for r in runs if relabel_entries(r)]
+    return plot_curves(logged, out_dir, RELABEL_PREFIX + "subgoals_mean") if logged else []
+
+
+def _chosen_entries(entries: list[dict[str, Any]], n: int = 4) -> list[dict[str, Any]]:
+    """The first and last re-population and n-2 evenly between (all of them when there are n or fewer)."""
+    if len(entries) <= n:
+        return entries
+    return [entries[round(i)] for i in np.linspace(0, len(entries) - 1, n)]
+
+
+def demo_segments_picture(run: Run, out: Path) -> Path | None:
+    """Demo 0's achieved goals (its two widest coordinates) and desired goal, with the subgoals D_g cut it into at the first,
+    two middle and the last re-population, numbered in order; None for a run without demo0.json or
+    relabel statistics."""
+    entries = [e for e in relabel_entries(run) if isinstance(e.get("demo0_subgoals"), list)]
+    if not entries or not (run.path / DEMO0_FILE).is_file():
+        return None
+    demo = read_json(run.path / DEMO0_FILE)
+    ag = np.asarray(demo.get("achieved_goal") if isinstance(demo, dict) else None, dtype=float)
+    if ag.ndim != 2 or len(ag) < 2 or not np.isfinite(ag).all():
+        raise DataError(f"{run.path / DEMO0_FILE}: achieved_goal is not a (T, d) array of numbers")
+    if any(not all(isinstance(i, int) and 0 <= i < len(ag) for i in e["demo0_subgoals"]) for e in entries):
+        raise DataError(f"{run.path / METRICS}: a relabel entry cuts demo 0 at a state it does not have")
+    goal = np.asarray(demo["desired_goal"], dtype=float) if "desired_goal" in demo else None
+    if goal is not None and goal.shape != ag.shape[1:]:
+        raise DataError(f"{run.path / DEMO0_FILE}: desired_goal has shape {goal.shape}, the achieved goals {ag.shape[1:]}")
+    axes_idx = np.argsort(-np.ptp(ag, axis=0))[:2] if ag.shape[1] >= 2 else np.array([0, 0])
+    chosen = _chosen_entries(entries)
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(chosen), figsize=(3.2 * len(chosen), 3.4), squeeze=False)
+    x, y = ag[:, axes_idx[0]], ag[:, axes_idx[1]]
+    for ax, e in zip(axes[0], chosen):
+        cuts = e["demo0_subgoals"]
+        start = 0
+        for k, end in enumerate(cuts):  # each segment its own colour, from its first state to its subgoal
+            ax.plot(x[start:end + 1], y[start:end + 1], "-o", ms=2, lw=1.2, color=f"C{k % 10}")
+            start = end
+        ax.plot(x[0], y[0], "s", color="gold", ms=8, mec="k", label="start")
+        if goal is not None:
+            ax.plot(goal[axes_idx[0]], goal[axes_idx[1]], "*", color="red", ms=11, mec="k", label="goal")
+        for k, i in enumerate(cuts, 1):
+            ax.annotate(str(k), (x[i], y[i]), fontsize=8, xytext=(3, 3), textcoords="offset points")
+        ax.plot(x[cuts], y[cuts], "x", color="k", ms=6, label="subgoal")
+        ax.set_title(f"{int(e['env_steps']):,} env steps: {len(cuts)} subgoal{'s' * (len(cuts) != 1)}", fontsize=9)
+        ax.set_xlabel(f"achieved goal [{axes_idx[0]}]", fontsize=8)
+        ax.set_ylabel(f"achieved goal [{axes_idx[1]}]", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.2), frameon=False, ncol=3)
+    fig.suptitle(f"{run.env}: {run.algo} seed {run.seed}, demo 0 ({len(ag) - 1} steps) cut into subgoals", fontsize=10)
+    fig.savefig(out, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return out
+
+
+def plot_demo_segments(runs: list[Run], out_dir: Path) -> list[Path]:
+    """One demo-segments picture per (env, algorithm): its lowest seed's run."""
+    written = []
+    for (env, algo), members in sorted(group(runs).items()):
+        run = min(members, key=lambda r: r.seed)
+        path = demo_segments_picture(run, out_dir / f"demo_segments_{env}_{algo}_s{run.seed}.png")
+        if path is not None:
+            written.append(path)
+    return written
 
 
 def ablation_axes(runs: list[Run]) -> dict[tuple[str, str, str], list[tuple[str, list[Run]]]]:
@@ -506,6 +598,11 @@ CAPTIONS = {
                        "later, on the test configurations, over training, in the env's goal space (metres for the "
                        "maze, the Fetch tasks and the rope's link positions; kitchen: joint and object positions) "
                        "(the paper's \"Non-stationarity metric comparison\" figure).",
+    "relabel": "Subgoals per demo in the subgoal dataset D_g at each re-population over training (mean over the "
+               "demos; mean line and min-max band over seeds): a line that falls means the low level's critic "
+               "finds longer segments reachable as it learns; 1 is one segment per demo.",
+    "segments": "Demo 0's achieved goals (its two widest coordinates), cut into segments (one colour each) at the "
+                "first, two middle and the last re-population of D_g; crosses mark the subgoals in order.",
     "profiles": "Performance profiles (rliable): the fraction of runs, over every seed and env, whose final test "
                 "success exceeds tau, with stratified-bootstrap 95% bands; a curve above another is better "
                 "on more tasks.",
@@ -537,6 +634,8 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite:
         figures: list[tuple[Path, str]] = [(f, CAPTIONS["test_success"]) for f in plot_curves(runs, tmp)]
         if any(r.get("nonstationarity") is not None for run in runs for r in run.rows):
             figures += [(f, CAPTIONS["nonstationarity"]) for f in plot_curves(runs, tmp, "nonstationarity")]
+        figures += [(f, CAPTIONS["relabel"]) for f in plot_relabel(runs, tmp)]
+        figures += [(f, CAPTIONS["segments"]) for f in plot_demo_segments(runs, tmp)]
         profile = plot_profiles(runs, tmp)
         if profile is not None:
             figures.append((profile, CAPTIONS["profiles"]))
