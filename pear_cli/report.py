@@ -43,7 +43,8 @@ def report(
     --out folder appears only when complete."""
     offscreen_gl()
     from pear.errors import UsageError
-    from pear.workflows.report import build_report, markdown_table
+    from pear.workflows.report import build_report
+    from pear.workflows.report_stats import markdown_table
 
     try:
         steps = [int(s) for s in snapshot_steps.split(",")] if snapshot_steps.strip() else None

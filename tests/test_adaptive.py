@@ -123,7 +123,8 @@ def test_segments_add_and_compare():
 
 
 def test_the_report_draws_the_statistics_and_refuses_bad_ones(demos, tmp_path, capsys):
-    from pear.workflows.report import build_report, load_run
+    from pear.workflows.report import build_report
+    from pear.workflows.report_runs import load_run
 
     runs = tmp_path / "runs"
     trainer = _trainer(demos, runs / "r", relabel_reach=3, relabel_window=-1, steps=240, eval_every=120)

@@ -40,15 +40,29 @@ pytestmark = pytest.mark.skipif(not LINT.exists(), reason="import-linter is not 
 def test_layering_contracts_hold(tmp_path):
     result = lint(staged(tmp_path))
     assert result.returncode == 0, result.stdout + result.stderr
-    assert "0 broken" in result.stdout and "5 kept" in result.stdout
+    assert "0 broken" in result.stdout and "6 kept" in result.stdout
 
 
 def test_a_forbidden_import_breaks_its_contract(tmp_path):
-    """An environment that imports the trainer fails the environments' contract (and only that one)."""
+    """An environment that imports the trainer fails the environments' contract, and the acyclic one (the
+    learning core imports the envs): two broken."""
     tree = staged(tmp_path)
     base = tree / "pear" / "envs" / "base.py"
     base.write_text(base.read_text() + "\nimport pear.learn.trainer  # forbidden\n")
     result = lint(tree)
     assert result.returncode == 1
     assert "environments and experts import nothing of the learning code" in result.stdout
-    assert "1 broken" in result.stdout and "pear.envs.base -> pear.learn.trainer" in result.stdout
+    assert "2 broken" in result.stdout and "pear.envs.base -> pear.learn.trainer" in result.stdout
+    assert "- .envs -> .learn (1 import)" in result.stdout
+
+
+def test_an_import_circle_breaks_the_acyclic_contract(tmp_path):
+    """A lazy import back up the report's chain (the runs reading the page) is a circle, and fails."""
+    tree = staged(tmp_path)
+    runs = tree / "pear" / "workflows" / "report_runs.py"
+    runs.write_text(runs.read_text() + "\n\ndef _page():\n    from pear.workflows.report_page import write_page\n"
+                    "    return write_page\n")
+    result = lint(tree)
+    assert result.returncode == 1
+    assert "no two modules (or packages) of one package import each other" in result.stdout
+    assert "1 broken" in result.stdout

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from pear.learn.config import TrainConfig
-from pear.workflows.report import find_runs, load_run
+from pear.workflows.report_runs import find_runs, load_run
 
 RESULTS = Path(__file__).resolve().parent.parent / "results"
 RUNS = sorted(p.parent for p in RESULTS.rglob("metrics.jsonl"))

@@ -11,7 +11,7 @@ import torch
 
 from pear.errors import UsageError
 from pear.learn.presets import resolve
-from pear.workflows.report import choose_snapshots
+from pear.workflows.report_figures import choose_snapshots
 from pear.learn.evaluation import evaluate
 from pear.learn.run_folder import SNAPSHOTS, list_snapshots, load_snapshot
 from pear.learn.trainer import Trainer

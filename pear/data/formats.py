@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import importlib.util
 import os
-import re
 from pathlib import Path
 from typing import Callable
 
+from pear.data.ids import check_dataset_id
 from pear.errors import UsageError
 
 Progress = Callable[[int, int], None]
@@ -24,23 +24,6 @@ def default_export_out(src: Path, fmt: str) -> Path:
     if fmt == "minari":  # Minari's own datasets root, so that minari.load_dataset finds it as is
         return Path(os.environ.get("MINARI_DATASETS_PATH", Path.home() / ".minari" / "datasets"))
     return Path(str(src).rstrip("/") + ".h5")
-
-
-#: a dataset id of each format: Minari's ``(namespace/)name-vN``, LeRobot's (Hugging Face) ``owner/name``
-_ID_FORMS = {
-    "minari": (re.compile(r"(?:[A-Za-z0-9_][A-Za-z0-9_-]*/)*[A-Za-z0-9_][A-Za-z0-9_-]*-v[0-9]+"),
-               "(namespace/)name-vN, e.g. pear/pick/expert-v0: letters, digits, _ and -"),
-    "lerobot": (re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*/[A-Za-z0-9_][A-Za-z0-9_.-]*"),
-                "owner/name, e.g. pear/pick: letters, digits, _, - and ."),
-}
-
-
-def check_dataset_id(dataset_id: str, fmt: str) -> str:
-    """UsageError unless ``dataset_id`` is an id of format ``fmt`` (``minari`` or ``lerobot``)."""
-    pattern, form = _ID_FORMS[fmt]
-    if not isinstance(dataset_id, str) or not pattern.fullmatch(dataset_id) or len(dataset_id) > 200:
-        raise UsageError(f"--id {dataset_id!r} is not a {fmt} dataset id: {form}")
-    return dataset_id
 
 
 def check_export_ready(fmt: str) -> None:

@@ -97,7 +97,7 @@ def env_facts(env_args: dict[str, Any]) -> tuple[float, str]:
 def export_lerobot(src: str | os.PathLike, out: str | os.PathLike, *, repo_id: str | None = None,
                    overwrite: bool = False, progress: Progress | None = None) -> dict[str, Any]:
     """Write the committed demos of ``src`` (HDF5) as a LeRobot v3.0 dataset folder ``out``."""
-    from pear.data.formats import check_dataset_id
+    from pear.data.ids import check_dataset_id
     from pear.data.hdf5 import read_env_args, validate
     from pear.outputs import atomic_output, check_output
 
@@ -123,7 +123,7 @@ def export_lerobot(src: str | os.PathLike, out: str | os.PathLike, *, repo_id: s
 def import_lerobot(src: str | os.PathLike, out: str | os.PathLike, *, repo_id: str | None = None,
                    overwrite: bool = False, progress: Progress | None = None) -> dict[str, Any]:
     """Read a LeRobot dataset folder ``src`` with LeRobot's loader and write it as a PEAR demo file."""
-    from pear.data.formats import check_dataset_id
+    from pear.data.ids import check_dataset_id
     from pear.outputs import atomic_output, check_output
 
     src, out = Path(src), Path(out)

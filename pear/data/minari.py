@@ -46,7 +46,7 @@ def export_minari(src: str | os.PathLike, out: str | os.PathLike, *, dataset_id:
     import pear.envs
     from pear.data.hdf5 import OBS_KEYS, read_demos, read_env_args
 
-    from pear.data.formats import check_dataset_id
+    from pear.data.ids import check_dataset_id
 
     src, out = Path(src), Path(out).resolve()  # Minari mishandles relative roots
     demos = read_demos(src)

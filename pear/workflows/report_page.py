@@ -10,7 +10,7 @@ from typing import Any, Sequence
 
 import jinja2
 
-from pear.workflows.report import Run, cpu_seconds
+from pear.workflows.report_runs import Run, cpu_seconds
 
 _TEMPLATE = """<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>{{ title }}</title>

@@ -1,0 +1,248 @@
+"""Run folders as a report reads them: one :class:`Run` per folder (config, metrics rows, provenance), checked
+for the numbers a report draws; its label (the algorithm and the fields that differ from its preset), its env
+label, and the paper's number for it.
+
+A run folder is what ``pear train`` writes: ``config.json`` (with ``algo``, ``env``, ``seed``),
+``metrics.jsonl`` (one row per point of the evaluation grid, ``env_steps`` and ``test_success`` at least),
+``env.json`` (the env options from the demo file) and ``provenance.json`` (revision, versions, machine);
+older runs lack the last two.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+from pear.errors import DataError, UsageError
+from pear.learn.run_folder import CONFIG, DEMOS_FILE, ENV_FILE, METRICS, PROVENANCE, read_json
+
+
+@dataclass
+class Run:
+    path: Path
+    env: str
+    algo: str
+    seed: int
+    rows: list[dict[str, Any]]
+    #: the entries of provenance.json, one per start ([] for older runs)
+    provenance: list[dict[str, Any]] = field(default_factory=list)
+
+    def series(self, key: str) -> tuple[np.ndarray, np.ndarray]:
+        """(env steps, values) over the grid and the final evaluation; ``relabel/<stat>`` reads the statistics
+        of every re-population of D_g instead (the metrics rows' relabel entries)."""
+        if key.startswith(RELABEL_PREFIX):
+            entries = relabel_entries(self)
+            return (np.array([e["env_steps"] for e in entries], dtype=float),
+                    np.array([e[key[len(RELABEL_PREFIX):]] for e in entries], dtype=float))
+        rows = [r for r in self.rows if r.get(key) is not None]
+        return (np.array([r["env_steps"] for r in rows], dtype=float),
+                np.array([r[key] for r in rows], dtype=float))
+
+    def final(self, key: str = "test_success") -> float:
+        rows = [r for r in self.rows if key in r]
+        if not rows:
+            raise DataError(f"{self.path}: no {key!r} in metrics.jsonl")
+        finals = [r for r in rows if r.get("final")]
+        return float((finals or rows)[-1][key])
+
+
+RELABEL_PREFIX = "relabel/"
+
+
+def relabel_entries(run: Run) -> list[dict[str, Any]]:
+    """The statistics of each re-population of D_g, in order (runs from before they were logged: [])."""
+    return [e for r in run.rows for e in r.get("relabel", [])]
+
+
+def load_run(path: str | Path) -> Run:
+    """Read one run folder (config.json + metrics.jsonl); DataError for a file that is cut, binary, not
+    JSON, or whose rows do not hold the numbers a report draws (a NaN or an out-of-range success rate)."""
+    path = Path(path)
+    cfg_file, met_file = path / CONFIG, path / METRICS
+    if not cfg_file.is_file() or not met_file.is_file():
+        raise UsageError(f"{path} is not a run folder (needs {CONFIG} and {METRICS})")
+    cfg = read_json(cfg_file)
+    if not isinstance(cfg, dict):
+        raise DataError(f"{cfg_file}: not a config (a JSON object of fields)")
+    try:
+        text = met_file.read_bytes().decode("utf-8")
+        rows = [json.loads(line) for line in text.splitlines() if line.strip()]
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise DataError(f"{met_file}: unreadable ({' '.join(str(exc).split())})") from None
+    if not rows:
+        raise DataError(f"{met_file} holds no evaluation rows")
+    for i, row in enumerate(rows, 1):
+        problem = _row_problem(row)
+        if problem:
+            raise DataError(f"{met_file} row {i}: {problem}")
+    seed = cfg.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise DataError(f"{cfg_file}: seed is {seed!r}, not an integer")
+    prov: list[dict[str, Any]] = []
+    if (path / PROVENANCE).exists():
+        starts = read_json(path / PROVENANCE)
+        if not isinstance(starts, dict) or not isinstance(starts.get("starts"), list):
+            raise DataError(f"{path / PROVENANCE}: not a provenance record (a JSON object with a starts list)")
+        prov = [s for s in starts["starts"] if isinstance(s, dict)]
+    label = algo_label(cfg, cfg_file, demo_diffs(path))
+    return Run(path, env_label(path, str(cfg.get("env"))), label, seed, rows, prov)
+
+
+#: the numbers of a metrics row a report reads: (key, lowest, highest, may be null)
+_ROW_NUMBERS = (("env_steps", 0, math.inf, False), ("test_success", 0.0, 1.0, False), ("train_success", 0.0, 1.0, True),
+                ("nonstationarity", 0.0, math.inf, True), ("wall_time", 0.0, math.inf, True))
+
+
+def _row_problem(row: Any) -> str | None:
+    """What is wrong with one metrics row for a report, or None."""
+    if not isinstance(row, dict):
+        return f"{row!r} is not a row (a JSON object)"
+    for key, lo, hi, nullable in _ROW_NUMBERS:
+        if key not in row and key not in ("env_steps", "test_success"):
+            continue
+        v = row.get(key)
+        if v is None and nullable:
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+            return f"{key} is {v!r}, expected a number in [{lo}, {hi}]"
+    entries = row.get("relabel", [])
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        return f"relabel is {entries!r}, expected a list of re-population statistics"
+    for e in entries:
+        for key in ("env_steps", "subgoals_mean", "segment_mean"):
+            v = e.get(key)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                return f"relabel entry {key} is {v!r}, expected a number >= 0"
+    return None
+
+
+def env_label(path: Path, env: str) -> str:
+    """The env name, with the run's env options when it had any (``maze+goal_mode=fixed``), so that runs
+    on different variants of one env are never pooled as seeds of the same curve."""
+    env_file = path / ENV_FILE
+    if not env_file.exists():
+        return env
+    recorded = read_json(env_file)
+    kwargs = recorded.get("env_kwargs") or {} if isinstance(recorded, dict) else None
+    if not isinstance(kwargs, dict):
+        raise DataError(f"{env_file}: no env_kwargs object")
+    return "+".join([env, *(f"{k}={v}" for k, v in sorted(kwargs.items()))])
+
+
+#: config fields that do not change what is learned, so seeds pool across them (bf16 autocast: docs/learning.md);
+#: every other field that differs from the preset names a variant
+NOT_VARIANT = frozenset({"seed", "demos", "threads", "bf16", "eval_every", "eval_episodes", "eval_train_episodes",
+                         "final_eval_episodes", "snapshots", "eval_async"})
+
+
+def demo_diffs(path: Path) -> list[str]:
+    """How the run's demos differ from a plain expert collection (``noisy_share=0.25,std=0.3``), read from
+    its ``demos.json``; [] without one. The file's path is no variant: the same demos lie elsewhere on
+    another machine."""
+    demos_file = path / DEMOS_FILE
+    if not demos_file.exists():
+        return []
+    args = read_json(demos_file)
+    args = args.get("env_args") if isinstance(args, dict) else None
+    if not isinstance(args, dict):
+        raise DataError(f"{demos_file}: no env_args object (the demo file's collection settings)")
+    from pear.learn.config import spelled
+
+    share = args.get("noisy_share")
+    return [f"noisy_share={spelled(share)},std={spelled(args.get('noise_std'))}"] if share else []
+
+
+def algo_label(cfg: dict[str, Any], source: Path | str = CONFIG, extra: Iterable[str] = ()) -> str:
+    """The algo name, with the config fields that differ from its preset (``pear-irl+il_high=bc``, flat
+    names) and ``extra`` differences (the demos'), so that a tuned or ablated run is never pooled with the
+    preset's seeds. A config whose values fail their fields' types, choices or ranges is bad data
+    (DataError naming ``source``)."""
+    from pear.learn.config import TrainConfig, spelled  # lazy: the learning core imports torch
+    from pear.learn.presets import resolve
+
+    algo = str(cfg.get("algo"))
+    try:
+        # a field missing from a run's config did not exist when it ran: it ran at the field's default (the
+        # behaviour before the field), whatever the preset sets now, as loading the config also reads it
+        run = TrainConfig.from_dict(cfg).flat()
+    except UsageError as exc:
+        raise DataError(f"{source}: {exc}") from None
+    try:
+        base = resolve(algo, run["env"], run["preset"]).flat()
+    except UsageError:  # an env the presets do not know (a custom env, a variant name): the plain algo
+        return "+".join([algo, *extra])
+    diffs = sorted([f"{k}={spelled(run[k])}" for k in run if k not in NOT_VARIANT and run[k] != base[k]] + list(extra))
+    if run["preset"] != TrainConfig.preset:  # another preset's run is a variant of the default preset's, never its seed
+        diffs.insert(0, f"preset={run['preset']}")
+    return "+".join([algo, *diffs])
+
+
+def find_runs(roots: Iterable[str | Path]) -> list[Run]:
+    """Run folders at or below the given paths (each holding metrics.jsonl)."""
+    runs: list[Run] = []
+    for root in roots:
+        root = Path(root)
+        if not root.exists():
+            raise UsageError(f"no such folder: {root}")
+        folders = [root] if (root / METRICS).exists() else sorted(p.parent for p in root.rglob(METRICS))
+        runs.extend(load_run(f) for f in folders)
+    if not runs:
+        raise UsageError(f"no run folders found (folders with {CONFIG} and {METRICS})")
+    return runs
+
+
+#: end-of-training success of the paper's own curves, read by eye (about +-0.03) from the authors' plots
+#: (SPEC §6); "≈0" entered as 0. Bin and kitchen are train success (the authors had no test rollouts there)
+PAPER_SUCCESS: dict[str, dict[str, float]] = {
+    "maze": {"pear-irl": 0.84, "pear-bc": 0.57, "rpl": 0.51, "hac": 0.69, "raps": 0.82,
+             "dac": 0.0, "hier": 0.0, "hier-neg": 0.0, "flat": 0.0},
+    "pick": {"pear-irl": 0.92, "pear-bc": 0.16, "rpl": 0.03, "hac": 0.0, "raps": 0.0,
+             "dac": 0.0, "hier": 0.0, "hier-neg": 0.0, "flat": 0.0},
+    "bin": {"pear-irl": 0.79, "pear-bc": 0.15, "rpl": 0.02, "hac": 0.0, "raps": 0.0,
+            "dac": 0.0, "hier": 0.0, "hier-neg": 0.0, "flat": 0.0},
+    "hollow": {"pear-irl": 0.61, "pear-bc": 0.70, "rpl": 0.21, "hac": 0.01, "raps": 0.0,
+               "dac": 0.0, "hier": 0.0, "hier-neg": 0.0, "flat": 0.0},
+    "rope": {"pear-irl": 0.32, "pear-bc": 0.33, "rpl": 0.03, "hac": 0.02,
+             "dac": 0.02, "hier": 0.02, "hier-neg": 0.02, "flat": 0.02, "bc": 0.15},
+    "kitchen": {"pear-irl": 0.63, "pear-bc": 0.67, "rpl": 0.11, "hac": 0.0, "raps": 0.0,
+                "dac": 0.0, "hier": 0.0, "hier-neg": 0.0, "flat": 0.0},
+}
+#: the envs whose paper numbers are train success (the authors had no held-out rollouts there)
+PAPER_TRAIN_PROTOCOL = frozenset({"bin", "kitchen"})
+
+
+def paper_success(env: str, algo: str) -> float | None:
+    """The paper's number for a summary row: only the preset itself on the env as the paper ran it (a
+    variant label such as ``maze+obs_mode=ego`` or ``pear-irl+steps=1000`` has none; ``pear-irl+preset=paper``,
+    the paper's own settings, has the paper's)."""
+    return PAPER_SUCCESS.get(env, {}).get(algo.removesuffix("+preset=paper"))
+
+
+def paper_order(name: str) -> tuple[int, str]:
+    """Sort key of an env or algorithm label: the paper's order (maze, pick, bin, hollow, rope, kitchen;
+    PEAR-IRL, PEAR-BC, then the baselines), then by name."""
+    from pear.learn.algos import ALGOS
+
+    order = [*PAPER_SUCCESS, *ALGOS]
+    base = name.split("+")[0]
+    return (order.index(base) if base in order else len(order), name)
+
+
+def group(runs: list[Run]) -> dict[tuple[str, str], list[Run]]:
+    out: dict[tuple[str, str], list[Run]] = {}
+    for r in runs:
+        out.setdefault((r.env, r.algo), []).append(r)
+    keys = sorted(out, key=lambda k: (paper_order(k[0]), paper_order(k[1])))
+    return {k: sorted(out[k], key=lambda r: r.seed) for k in keys}
+
+
+def cpu_seconds(run: Run) -> float | None:
+    """CPU seconds of a run over all its starts (trainer and evaluation children), from provenance.json;
+    None where a start did not record them."""
+    values = [s.get("cpu_seconds") for s in run.provenance]
+    return float(sum(values)) if values and all(v is not None for v in values) else None
