@@ -12,10 +12,12 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from pear.outputs import atomic_output, check_output
-from pear.workflows.report_figures import plot_ablations, plot_curves, plot_demo_segments, plot_profiles, plot_relabel, subgoal_picture
+from pear.workflows.report_figures import (plot_ablations, plot_curves, plot_demo_segments, plot_intervals, plot_profiles,
+                                           plot_relabel, subgoal_picture)
 from pear.workflows.report_page import write_page
 from pear.workflows.report_runs import find_runs
-from pear.workflows.report_stats import markdown_table, summary, table_algo_by_env, table_by_env, task_aggregates
+from pear.workflows.report_stats import (improvement, markdown_table, summary, table_algo_by_env, table_by_env, table_grid,
+                                         task_aggregates)
 
 
 #: what each figure of the report shows, and which of the paper's figures it corresponds to
@@ -33,6 +35,9 @@ CAPTIONS = {
                "finds longer segments reachable as it learns; 1 is one segment per demo.",
     "segments": "Demo 0's achieved goals (its two widest coordinates), cut into segments (one colour each) at the "
                 "first, two middle and the last re-population of D_g; crosses mark the subgoals in order.",
+    "intervals": "IQM and mean of the final test success over every (seed, env) run per method, with rliable's "
+                 "stratified-bootstrap 95% confidence intervals; only methods with three seeds or more on the "
+                 "same envs.",
     "profiles": "Performance profiles (rliable): the fraction of runs, over every seed and env, whose final test "
                 "success exceeds tau, with stratified-bootstrap 95% bands; a curve above another is better "
                 "on more tasks.",
@@ -60,18 +65,22 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite:
     runs = find_runs(roots)
     with atomic_output(out_dir, overwrite=overwrite, inputs=roots, kind="dir", merge=True) as tmp:
         tmp.mkdir()
-        figures: list[tuple[Path, str]] = [(f, CAPTIONS["test_success"]) for f in plot_curves(runs, tmp)]
+        # (section, path, caption): a section is an env, or "" for the figures over all envs
+        figures: list[tuple[str, Path, str]] = [(e, f, CAPTIONS["test_success"]) for e, f in plot_curves(runs, tmp)]
         if any(r.get("nonstationarity") is not None for run in runs for r in run.rows):
-            figures += [(f, CAPTIONS["nonstationarity"]) for f in plot_curves(runs, tmp, "nonstationarity")]
-        figures += [(f, CAPTIONS["relabel"]) for f in plot_relabel(runs, tmp)]
-        figures += [(f, CAPTIONS["segments"]) for f in plot_demo_segments(runs, tmp)]
-        profile = plot_profiles(runs, tmp)
-        if profile is not None:
-            figures.append((profile, CAPTIONS["profiles"]))
+            figures += [(e, f, CAPTIONS["nonstationarity"]) for e, f in plot_curves(runs, tmp, "nonstationarity")]
+        figures += [(e, f, CAPTIONS["relabel"]) for e, f in plot_relabel(runs, tmp)]
+        figures += [(e, f, CAPTIONS["segments"]) for e, f in plot_demo_segments(runs, tmp)]
+        for made, caption in ((plot_profiles(runs, tmp), CAPTIONS["profiles"]),
+                              (plot_intervals(runs, tmp), CAPTIONS["intervals"])):
+            if made is not None:
+                figures.append(("", made, caption))
         ablations = plot_ablations(runs, tmp)
-        rows, aggregates = summary(runs), task_aggregates(runs)
-        (tmp / "summary.json").write_text(json.dumps({"rows": rows, "aggregates": aggregates}, indent=2))
+        rows, aggregates, better = summary(runs), task_aggregates(runs), improvement(runs)
+        (tmp / "summary.json").write_text(json.dumps({"rows": rows, "aggregates": aggregates,
+                                                      "probability_of_improvement": better}, indent=2))
         (tmp / "summary.md").write_text(markdown_table(rows))
+        (tmp / "table_grid.md").write_text(table_grid(rows))
         (tmp / "table_by_env.md").write_text(table_by_env(rows))
         (tmp / "table_algo_by_env.md").write_text(table_algo_by_env(rows))
         pictures = []
@@ -82,13 +91,13 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite:
                     pictures.append(subgoal_picture(r.path, tmp / name, **subgoals))
         write_page(tmp / "index.html", runs, rows, aggregates, figures, ablations,
                    [(Path(p["picture"]), CAPTIONS["subgoals"], p) for p in pictures], title=out_dir.name,
-                   run_paths_from=out_dir)
+                   run_paths_from=out_dir, improvement=better)
     final = lambda p: str(out_dir / Path(p).name)  # noqa: E731 (the temporary folder is renamed into place)
     for p in pictures:
         p["picture"] = final(p["picture"])
     result = {"runs": len(runs), "summary": rows, "aggregates": aggregates,
-              "figures": [final(f) for f, _ in figures + ablations] + [p["picture"] for p in pictures],
-              "tables": [final("summary.json"), final("summary.md"), final("table_by_env.md"),
+              "figures": [final(f) for _, f, _ in figures + ablations] + [p["picture"] for p in pictures],
+              "tables": [final("summary.json"), final("summary.md"), final("table_grid.md"), final("table_by_env.md"),
                          final("table_algo_by_env.md")],
               "page": final("index.html")}
     if subgoals is not None:

@@ -3,15 +3,16 @@ segments, ablation figures, performance profiles and the subgoal pictures render
 
 from __future__ import annotations
 
+import zlib
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Iterable, Sequence
 
 import numpy as np
 
 from pear.errors import DataError, UsageError
 from pear.learn.run_folder import DEMO0_FILE, METRICS, read_json
-from pear.workflows.report_runs import RELABEL_PREFIX, Run, group, relabel_entries
-from pear.workflows.report_stats import aligned, task_aggregates
+from pear.workflows.report_runs import RELABEL_PREFIX, Run, group, paper_success, relabel_entries, value_key
+from pear.workflows.report_stats import PEAR_LABELS, aligned, task_aggregates
 
 
 def _pyplot():
@@ -37,52 +38,123 @@ YLABELS = {"test_success": "test success rate (held-out configurations)",
            "relabel/subgoals_mean": "subgoals per demo in D_g (mean)"}
 
 
-def _plot_groups(groups: list[tuple[str, list[Run]]], key: str, title: str, path: Path) -> Path | None:
-    """One figure: for each (label, runs) the mean curve over seeds and its min-max band."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6, 3.6))
-    drawn = 0
-    for i, (label, members) in enumerate(groups):
-        steps, vals = aligned(members, key)
-        if not len(steps):
-            continue
-        # ten colours, then the next line style: ablation figures can hold many variants
-        style = ("-", "--", ":", "-.")[(i // 10) % 4]
-        # the end value in the legend: curves that coincide (several methods at 0) stay readable there
-        mean = vals.mean(0)
-        line, = ax.plot(steps, mean, color=f"C{i % 10}", linestyle=style,
-                        label=f"{label} (n={len(members)}, end {mean[-1]:.2f})")
-        ax.fill_between(steps, vals.min(0), vals.max(0), color=line.get_color(), alpha=0.2)
-        drawn += 1
-    if not drawn:
-        plt.close(fig)
-        return None
-    ax.set_xlabel("environment steps")
+#: one fixed colour per method in every figure of every report: PEAR's two first, then the paper's baselines
+BASE_COLOURS = {"pear-irl": "#1f77b4", "pear-bc": "#ff7f0e", "rpl": "#2ca02c", "hac": "#d62728", "raps": "#9467bd",
+                "dac": "#8c564b", "hier": "#e377c2", "hier-neg": "#7f7f7f", "flat": "#bcbd22", "bc": "#17becf"}
+#: the colours of every other label (variants, ablation algorithms), chosen by a hash of the label
+VARIANT_COLOURS = ("#393b79", "#637939", "#8c6d31", "#843c39", "#7b4173", "#5254a3", "#b5cf6b", "#e7ba52",
+                   "#ad494a", "#a55194", "#636363", "#9c9ede", "#cedb9c", "#e7969c", "#de9ed6", "#bd9e39")
+#: the most curves one axis holds; more go into small multiples
+MAX_CURVES = 6
+
+
+def method_colour(label: str, taken: Iterable[str] = ()) -> str:
+    """The colour of a method's label: fixed for the paper's methods, else from a hash of the label, the
+    next free one where another curve of the same axis (``taken``) has it already."""
+    if label in BASE_COLOURS:
+        return BASE_COLOURS[label]
+    taken = set(taken)
+    start = zlib.crc32(label.encode())
+    for k in range(len(VARIANT_COLOURS)):
+        colour = VARIANT_COLOURS[(start + k) % len(VARIANT_COLOURS)]
+        if colour not in taken:
+            return colour
+    return VARIANT_COLOURS[start % len(VARIANT_COLOURS)]
+
+
+def axis_colours(labels: Sequence[str]) -> dict[str, str]:
+    """Colours of the labels drawn on one axis: the fixed ones first, then the others without clashes."""
+    out = {label: BASE_COLOURS[label] for label in labels if label in BASE_COLOURS}
+    for label in labels:
+        if label not in out:
+            out[label] = method_colour(label, out.values())
+    return out
+
+
+def _draw_curve(ax, steps: np.ndarray, vals: np.ndarray, label: str, colour: str, n: int) -> None:
+    mean = vals.mean(0)
+    pear = label in PEAR_LABELS  # PEAR itself stands out: thicker, on top
+    # the end value in the legend: curves that coincide (several methods at 0) stay readable there
+    ax.plot(steps, mean, color=colour, lw=2.4 if pear else 1.4, zorder=3 if pear else 2,
+            label=f"{label} (n={n}, end {mean[-1]:.2f})")
+    ax.fill_between(steps, vals.min(0), vals.max(0), color=colour, alpha=0.18, lw=0)
+
+
+def _style_axis(ax, key: str) -> None:
     ax.xaxis.set_major_formatter(_thousands())
-    ax.set_ylabel(YLABELS.get(key, key))
-    ax.set_title(title)
     if key.endswith("success"):
         ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
-    # below the axes: with many variants a legend inside would cover the curves
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.18), frameon=False, ncol=2)
-    fig.savefig(path, dpi=120, bbox_inches="tight")
+
+
+def _plot_groups(groups: list[tuple[str, list[Run]]], key: str, title: str, path: Path,
+                 paper: dict[str, float] | None = None, colours: dict[str, str] | None = None) -> Path | None:
+    """One figure: for each (label, runs) the mean curve over seeds and its min-max band, each label in its
+    fixed colour (or ``colours``), the paper's number (``paper``: label -> success) a dashed line in the
+    same colour. Up to MAX_CURVES curves share one axis; more go into small multiples, one panel per label
+    with the first label (the preset, or PEAR) in grey on every panel for reference. The legend sits
+    below the axes."""
+    curves = [(label, members, *aligned(members, key)) for label, members in groups]
+    curves = [c for c in curves if len(c[2])]
+    if not curves:
+        return None
+    plt = _pyplot()
+    colours = colours or axis_colours([c[0] for c in curves])
+    paper = paper or {}
+    if len(curves) <= MAX_CURVES:
+        fig, ax = plt.subplots(figsize=(6.4, 3.8))
+        for label, members, steps, vals in curves:
+            _draw_curve(ax, steps, vals, label, colours[label], len(members))
+            if label in paper:
+                ax.axhline(paper[label], color=colours[label], ls="--", lw=1, label=f"{label}: paper {paper[label]:.2f}")
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(YLABELS.get(key, key))
+        ax.set_title(title)
+        _style_axis(ax, key)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.2), frameon=False, ncol=2)
+    else:
+        cols = 4
+        rows = -(-len(curves) // cols)
+        fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.5 * rows), sharex=True, sharey=True, squeeze=False)
+        ref_label, ref_members, ref_steps, ref_vals = curves[0]
+        for ax, (label, members, steps, vals) in zip(axes.flat, curves):
+            if label != ref_label:
+                ax.plot(ref_steps, ref_vals.mean(0), color="0.6", lw=1.2, label=f"{ref_label} (reference)")
+            _draw_curve(ax, steps, vals, label, colours[label], len(members))
+            if label in paper:
+                ax.axhline(paper[label], color=colours[label], ls="--", lw=1)
+            ax.set_title(f"{label}\n(n={len(members)}, end {vals.mean(0)[-1]:.2f})", fontsize=8)
+            ax.tick_params(labelsize=7)
+            _style_axis(ax, key)
+        for ax in list(axes.flat)[len(curves):]:
+            ax.set_axis_off()
+        fig.suptitle(f"{title}: {YLABELS.get(key, key)} over environment steps; grey: {ref_label}", fontsize=10)
+        fig.tight_layout()
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 
 
-def plot_curves(runs: list[Run], out_dir: Path, key: str = "test_success") -> list[Path]:
-    """One figure per env: mean line and min-max band over seeds, one colour and line style per algorithm."""
+def plot_curves(runs: list[Run], out_dir: Path, key: str = "test_success") -> list[tuple[str, Path]]:
+    """One figure per env, (env, path): mean line and min-max band over seeds, one fixed colour per method,
+    the paper's number dashed (success curves)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     by_env: dict[str, list[tuple[str, list[Run]]]] = {}
     for (env, algo), members in group(runs).items():
         by_env.setdefault(env, []).append((algo, members))
-    written = [_plot_groups(algos, key, env, out_dir / f"{key.replace('/', '_')}_{env}.png")
-               for env, algos in by_env.items()]
-    return [w for w in written if w is not None]
+
+    def paper(env: str, labels: list[str]) -> dict[str, float]:
+        if key != "test_success":
+            return {}
+        numbers = {label: paper_success(env, label) for label in labels}
+        return {label: v for label, v in numbers.items() if v is not None}
+
+    written = [(env, _plot_groups(algos, key, env, out_dir / f"{key.replace('/', '_')}_{env}.png",
+                                  paper(env, [a for a, _ in algos]))) for env, algos in by_env.items()]
+    return [(env, w) for env, w in written if w is not None]
 
 
-def plot_relabel(runs: list[Run], out_dir: Path) -> list[Path]:
+def plot_relabel(runs: list[Run], out_dir: Path) -> list[tuple[str, Path]]:
     """One figure per env whose runs logged re-populations: mean subgoals per demo over training."""
     logged = [r for r in runs if relabel_entries(r)]
     return plot_curves(logged, out_dir, RELABEL_PREFIX + "subgoals_mean") if logged else []
@@ -140,14 +212,14 @@ def demo_segments_picture(run: Run, out: Path) -> Path | None:
     return out
 
 
-def plot_demo_segments(runs: list[Run], out_dir: Path) -> list[Path]:
-    """One demo-segments picture per (env, algorithm): its lowest seed's run."""
+def plot_demo_segments(runs: list[Run], out_dir: Path) -> list[tuple[str, Path]]:
+    """One demo-segments picture per (env, algorithm), (env, path): its lowest seed's run."""
     written = []
     for (env, algo), members in sorted(group(runs).items()):
         run = min(members, key=lambda r: r.seed)
         path = demo_segments_picture(run, out_dir / f"demo_segments_{env}_{algo}_s{run.seed}.png")
         if path is not None:
-            written.append(path)
+            written.append((env, path))
     return written
 
 
@@ -168,15 +240,104 @@ def ablation_axes(runs: list[Run]) -> dict[tuple[str, str, str], list[tuple[str,
     return {key: entries for key, entries in axes.items() if "+" not in key[1] or len(entries) >= 2}
 
 
-def plot_ablations(runs: list[Run], out_dir: Path) -> list[tuple[Path, str]]:
-    """One figure per ablation axis (:func:`ablation_axes`), with its caption."""
+def _swept_value(label: str, name: str) -> str:
+    return next(d.split("=", 1)[1] for d in label.split("+")[1:] if d.split("=", 1)[0] == name)
+
+
+def identical_curves(entries: list[tuple[str, list[Run]]], key: str = "test_success") -> list[list[str]]:
+    """Groups of labels whose curves are the same point for point on every seed (they draw as one line)."""
+    seen: dict[tuple, list[str]] = {}
+    for label, members in entries:
+        curve = tuple((r.seed, tuple(r.series(key)[0]), tuple(r.series(key)[1])) for r in members)
+        seen.setdefault(curve, []).append(label)
+    return [labels for labels in seen.values() if len(labels) > 1]
+
+
+def plot_ablations(runs: list[Run], out_dir: Path) -> list[tuple[str, Path, str]]:
+    """One figure per ablation axis (:func:`ablation_axes`), with its caption: the curves in a graded colour
+    in the swept value's order (the base in its method's colour), and beside them the final test success against the
+    value (mean and min-max over seeds; the base as a grey band). Identical curves are named in the caption."""
+    from matplotlib import colormaps
+
     out = []
+    plt = _pyplot()
     for (env, base, name), entries in sorted(ablation_axes(runs).items()):
-        path = _plot_groups(entries, "test_success", f"{env}: {base}, {name}", out_dir / f"ablation_{env}_{base}_{name}.png")
-        if path is not None:
-            out.append((path, f"{base} on {env} with {name} changed, test success over training (mean line, min-max "
-                              f"band over seeds); the first curve is the preset where its runs are included."))
+        base_entry = [(label, m) for label, m in entries if label == base]
+        swept = sorted([(label, m) for label, m in entries if label != base],
+                       key=lambda e: value_key(_swept_value(e[0], name)))
+        if not swept:
+            continue
+        shades = colormaps["viridis"](np.linspace(0.0, 0.85, len(swept)))
+        colours = {label: matplotlib_hex(c) for (label, _), c in zip(swept, shades)}
+        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10.5, 3.8), gridspec_kw={"width_ratios": [1.5, 1]})
+        for label, members in base_entry + swept:
+            steps, vals = aligned(members, "test_success")
+            if len(steps):
+                _draw_curve(ax, steps, vals, label, colours.get(label) or method_colour(label), len(members))
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(YLABELS["test_success"])
+        ax.set_title(f"{env}: {base}, {name}", fontsize=10)
+        _style_axis(ax, "test_success")
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.2), frameon=False, ncol=2)
+        values = [_swept_value(label, name) for label, _ in swept]
+        finals = [np.array([r.final() for r in members]) for _, members in swept]
+        numeric = all(value_key(v)[0] == 0 for v in values)
+        xs = [float(v) for v in values] if numeric else list(range(len(values)))
+        for x, f, c in zip(xs, finals, shades):
+            ax2.errorbar([x], [f.mean()], yerr=[[f.mean() - f.min()], [f.max() - f.mean()]], fmt="o", color=c, capsize=3)
+        if base_entry:
+            bf = np.array([r.final() for r in base_entry[0][1]])
+            ax2.axhspan(bf.min(), bf.max(), color="0.85", zorder=0)
+            ax2.axhline(bf.mean(), color="0.4", lw=1)
+        if numeric and len(xs) > 1 and min(xs) > 0 and max(xs) / min(xs) >= 20:
+            ax2.set_xscale("log")
+        if not numeric:
+            ax2.set_xticks(xs, values, fontsize=7)
+        ax2.set_xlabel(name)
+        ax2.set_ylabel("final test success")
+        ax2.set_ylim(-0.02, 1.02)
+        ax2.grid(alpha=0.3)
+        path = out_dir / f"ablation_{env}_{base}_{name}.png"
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        same = identical_curves(base_entry + swept)
+        note = "".join(f" Identical curves (drawn as one line): {' = '.join(labels)}." for labels in same)
+        out.append((env, path, f"{base} on {env} with {name} changed: test success over training (mean line, min-max "
+                          f"band over seeds; colours graded by {name}, the base in its own colour) and the final test "
+                          f"success against {name} (the base's mean and range in grey).{note}"))
     return out
+
+
+def plot_intervals(runs: list[Run], out_dir: Path, key: str = "test_success") -> Path | None:
+    """rliable's aggregate interval plot: IQM and mean over every (seed, env) final score per method, with
+    stratified-bootstrap 95% CIs, for the methods with MIN_SEEDS_CI seeds on two or more envs."""
+    from rliable import library as rly
+    from rliable import metrics, plot_utils
+
+    scores = {a["algo"]: np.array([[{r.seed: r.final(key) for r in group(runs)[(e, a["algo"])]}[s] for e in a["envs"]]
+                                   for s in a["seeds"]]) for a in task_aggregates(runs, key) if a["iqm"] is not None}
+    if not scores:
+        return None
+    np.random.seed(0)
+    points, cis = rly.get_interval_estimates(
+        scores, lambda x: np.array([metrics.aggregate_iqm(x), metrics.aggregate_mean(x)]), reps=2000)
+    plt = _pyplot()
+    labels = list(scores)
+    fig, axes = plot_utils.plot_interval_estimates(points, cis, metric_names=["IQM", "mean"], algorithms=labels,
+                                                  colors=axis_colours(labels), xlabel="final test success",
+                                                  subfigure_width=3.4, row_height=0.42)
+    fig.suptitle("over envs: " + "; ".join(f"{a} {scores[a].shape[1]} envs x {len(scores[a])} seeds" for a in labels),
+                 fontsize=8, y=1.02)
+    path = out_dir / "aggregate_intervals.png"
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def matplotlib_hex(rgba: Sequence[float]) -> str:
+    from matplotlib.colors import to_hex
+
+    return to_hex(rgba)
 
 
 def plot_profiles(runs: list[Run], out_dir: Path, key: str = "test_success") -> Path | None:
@@ -195,12 +356,14 @@ def plot_profiles(runs: list[Run], out_dir: Path, key: str = "test_success") -> 
     profiles, cis = rly.create_performance_profile(scores, taus, reps=2000)
     fig, ax = plt.subplots(figsize=(6, 3.6))
     plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis, ax=ax,
-                                         colors={a: f"C{i % 10}" for i, a in enumerate(scores)},
+                                         colors=(colours := axis_colours(list(scores))),
                                          xlabel=r"final test success rate $\tau$",
                                          ylabel=r"fraction of runs with score $> \tau$")
     from matplotlib.lines import Line2D
-    ax.legend(handles=[Line2D([], [], color=f"C{i % 10}", label=f"{a} ({len(v)} seed{'s' * (len(v) > 1)} x {v.shape[1]} envs)")
-                       for i, (a, v) in enumerate(scores.items())], fontsize=8, loc="upper right")
+    ax.legend(handles=[Line2D([], [], color=colours[a], lw=2.4 if a in PEAR_LABELS else 1.4,
+                              label=f"{a} ({len(v)} seed{'s' * (len(v) > 1)} x {v.shape[1]} envs)")
+                       for a, v in scores.items()], fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+              frameon=False)
     ax.set_title("performance profiles over all envs")
     path = out_dir / "performance_profiles.png"
     fig.savefig(path, dpi=120, bbox_inches="tight")

@@ -223,22 +223,47 @@ def paper_success(env: str, algo: str) -> float | None:
     return PAPER_SUCCESS.get(env, {}).get(algo.removesuffix("+preset=paper"))
 
 
-def paper_order(name: str) -> tuple[int, str]:
+def value_key(value: str) -> tuple[int, float, str]:
+    """Sort key of a field's value: numbers in numeric order (-14 < -10 < -5; 1000 < 5000 < 20000), then text."""
+    try:
+        return (0, float(value), "")
+    except ValueError:
+        return (1, 0.0, value)
+
+
+def paper_order(name: str) -> tuple[int, str, tuple]:
     """Sort key of an env or algorithm label: the paper's order (maze, pick, bin, hollow, rope, kitchen;
-    PEAR-IRL, PEAR-BC, then the baselines), then by name."""
+    PEAR-IRL, PEAR-BC, then the baselines), then by the changed fields, their values in numeric order where
+    they are numbers (q_thresh=-14 before -5)."""
     from pear.learn.algos import ALGOS
 
     order = [*PAPER_SUCCESS, *ALGOS]
-    base = name.split("+")[0]
-    return (order.index(base) if base in order else len(order), name)
+    base, *diffs = name.split("+")
+    fields = tuple((k, value_key(v)) for k, _, v in (d.partition("=") for d in diffs))
+    return (order.index(base) if base in order else len(order), base, fields)
 
 
 def group(runs: list[Run]) -> dict[tuple[str, str], list[Run]]:
-    out: dict[tuple[str, str], list[Run]] = {}
-    for r in runs:
-        out.setdefault((r.env, r.algo), []).append(r)
+    """(env, label) -> its runs, one per seed, in the paper's order. A second run of the same config and seed
+    (an ablation whose value equals the preset's) is not another seed: the first by path counts, and
+    :func:`repeats` names the others."""
+    out: dict[tuple[str, str], dict[int, Run]] = {}
+    for r in sorted(runs, key=lambda r: str(r.path)):
+        out.setdefault((r.env, r.algo), {}).setdefault(r.seed, r)
     keys = sorted(out, key=lambda k: (paper_order(k[0]), paper_order(k[1])))
-    return {k: sorted(out[k], key=lambda r: r.seed) for k in keys}
+    return {k: [out[k][s] for s in sorted(out[k])] for k in keys}
+
+
+def repeats(runs: list[Run]) -> dict[tuple[str, str], list[tuple[int, Path, Path]]]:
+    """(env, label) -> (seed, the run that counts, the repeat) for every run of a config and seed already
+    counted: same config, same seed, another folder."""
+    counted = {(k, r.seed): r for k, members in group(runs).items() for r in members}
+    out: dict[tuple[str, str], list[tuple[int, Path, Path]]] = {}
+    for r in sorted(runs, key=lambda r: str(r.path)):
+        first = counted[((r.env, r.algo), r.seed)]
+        if first is not r:
+            out.setdefault((r.env, r.algo), []).append((r.seed, first.path, r.path))
+    return out
 
 
 def cpu_seconds(run: Run) -> float | None:

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from pear.workflows.report_runs import PAPER_TRAIN_PROTOCOL, Run, cpu_seconds, group, paper_order, paper_success
+from pear.workflows.report_runs import PAPER_TRAIN_PROTOCOL, Run, cpu_seconds, group, paper_order, paper_success, repeats
 
 
 def iqm(values: np.ndarray) -> float:
@@ -30,19 +30,27 @@ def iqm_ci(scores: np.ndarray, reps: int = 2000, seed: int = 0) -> tuple[float, 
     return float(point["x"][0]), float(ci["x"][0, 0]), float(ci["x"][1, 0])
 
 
+#: the fewest seeds an IQM and its bootstrap interval are given for: below it they repeat mean (min–max)
+MIN_SEEDS_CI = 3
+
+
 def summary(runs: list[Run], key: str = "test_success") -> list[dict[str, Any]]:
-    """One row per (env, algo): final success mean, min, max, IQM and its 95% bootstrap CI over seeds; the
-    same final row's train-split success (the authors' protocol); the paper's number; minutes per run."""
+    """One row per (env, algo): final success mean, min, max over seeds, with IQM and its 95% bootstrap CI
+    where there are MIN_SEEDS_CI seeds or more (else None); the same final row's train-split success (the
+    authors' protocol); the paper's number; minutes per run; the folders that repeat a counted config and
+    seed (``repeats``: counted once)."""
     rows = []
+    again = repeats(runs)
     for (env, algo), members in group(runs).items():
         finals = np.array([r.final(key) for r in members])
-        point, lo, hi = iqm_ci(finals)
+        point, lo, hi = iqm_ci(finals) if len(finals) >= MIN_SEEDS_CI else (None, None, None)
         train = [r.final("train_success") for r in members if any("train_success" in row for row in r.rows)]
         walls = np.array([r.rows[-1].get("wall_time", np.nan) for r in members], dtype=float)
         rows.append({
             "env": env, "algo": algo, "seeds": [r.seed for r in members], "n": len(members), "metric": key,
             "mean": float(finals.mean()), "min": float(finals.min()), "max": float(finals.max()),
-            "iqm": point, "iqm_ci95": [lo, hi],
+            "iqm": point, "iqm_ci95": None if point is None else [lo, hi],
+            "repeats": [str(path) for _, _, path in again.get((env, algo), [])],
             "train_mean": float(np.mean(train)) if train else None,
             "train_min": float(np.min(train)) if train else None, "train_max": float(np.max(train)) if train else None,
             "paper": paper_success(env, algo), "paper_protocol": "train" if env in PAPER_TRAIN_PROTOCOL else "test",
@@ -58,8 +66,9 @@ def _mean_or_none(values: list[float | None]) -> float | None:
 
 
 def task_aggregates(runs: list[Run], key: str = "test_success") -> list[dict[str, Any]]:
-    """Per algorithm with runs on two or more envs: IQM over all (seed, env) final scores with its
-    stratified-bootstrap 95% CI (rliable), on the seeds every one of those envs has."""
+    """Per algorithm with runs on two or more envs: the mean over all (seed, env) final scores, on the seeds
+    every one of those envs has, and with MIN_SEEDS_CI such seeds or more the IQM with its
+    stratified-bootstrap 95% CI (rliable; else None)."""
     by_algo: dict[str, dict[str, dict[int, float]]] = {}
     for (env, algo), members in group(runs).items():
         by_algo.setdefault(algo, {})[env] = {r.seed: r.final(key) for r in members}
@@ -70,9 +79,9 @@ def task_aggregates(runs: list[Run], key: str = "test_success") -> list[dict[str
             continue
         names = sorted(envs)
         scores = np.array([[envs[e][s] for e in names] for s in seeds])
-        point, lo, hi = iqm_ci(scores)
-        out.append({"algo": algo, "envs": names, "seeds": seeds, "metric": key, "iqm": point, "iqm_ci95": [lo, hi],
-                    "mean": float(scores.mean())})
+        point, lo, hi = iqm_ci(scores) if len(seeds) >= MIN_SEEDS_CI else (None, None, None)
+        out.append({"algo": algo, "envs": names, "seeds": seeds, "metric": key, "iqm": point,
+                    "iqm_ci95": None if point is None else [lo, hi], "mean": float(scores.mean())})
     return out
 
 
@@ -103,6 +112,15 @@ def _grid(rows: list[dict[str, Any]]) -> tuple[list[str], list[str], dict[tuple[
     return algos, envs, {(r["env"], r["algo"]): r for r in rows}
 
 
+def spread(r: dict[str, Any]) -> str:
+    """A row's mean with its range over seeds, or ×1 for a single seed (a range of one is no range)."""
+    return f"{r['mean']:.2f} ({r['min']:.2f}–{r['max']:.2f}) ×{r['n']}" if r["n"] > 1 else f"{r['mean']:.2f} ×1"
+
+
+def _iqm_text(r: dict[str, Any]) -> str:
+    return "–" if r.get("iqm") is None else f"{r['iqm']:.2f} [{r['iqm_ci95'][0]:.2f}, {r['iqm_ci95'][1]:.2f}]"
+
+
 def markdown_table(rows: list[dict[str, Any]]) -> str:
     """The final-success table: test mean (min–max) and IQM over seeds, train mean, the paper's number (†:
     the paper's is train success), env steps and minutes per run (mean; max)."""
@@ -111,8 +129,7 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
     for r in rows:
         paper = _paper_text(r)
         minutes = f"{_num(r.get('wall_time_s', np.nan) / 60, '.1f')} ({_num(r.get('wall_time_max_s', np.nan) / 60, '.1f')})"
-        lines.append(f"| {r['env']} | {r['algo']} | {r['n']} | {r['mean']:.2f} ({r['min']:.2f}–{r['max']:.2f}) | "
-                     f"{r['iqm']:.2f} [{r['iqm_ci95'][0]:.2f}, {r['iqm_ci95'][1]:.2f}] | {_num(r.get('train_mean'))} | "
+        lines.append(f"| {r['env']} | {r['algo']} | {r['n']} | {spread(r)} | {_iqm_text(r)} | {_num(r.get('train_mean'))} | "
                      f"{paper} | {r['env_steps']:,} | {minutes} |")
     return "\n".join(lines) + "\n"
 
@@ -130,7 +147,7 @@ def table_by_env(rows: list[dict[str, Any]]) -> str:
             if r is None:
                 parts.append("– | – | – | –")
                 continue
-            parts.append(f"{r['mean']:.2f} ({r['min']:.2f}–{r['max']:.2f}), n={r['n']} | {_num(r.get('train_mean'))} | "
+            parts.append(f"{spread(r)} | {_num(r.get('train_mean'))} | "
                          f"{_paper_text(r)} | {_num(r.get('wall_time_s', np.nan) / 60, '.1f')}")
         lines.append(f"| {env} | " + " | ".join(parts) + " |")
     return "\n".join(lines) + "\n"
@@ -148,8 +165,84 @@ def table_algo_by_env(rows: list[dict[str, Any]]) -> str:
             if r is None:
                 parts.append("–")
                 continue
-            spread = f" ({r['min']:.2f}–{r['max']:.2f}) ×{r['n']}" if r["n"] > 1 else " ×1"
             paper = "" if r.get("paper") is None else f" [{_paper_text(r)}]"
-            parts.append(f"{r['mean']:.2f}{spread}{paper}")
+            parts.append(f"{spread(r)}{paper}")
         lines.append(f"| {a} | " + " | ".join(parts) + " |")
     return "\n".join(lines) + "\n"
+
+
+def grid(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The env × method grid of a page: per cell the summary row, the difference to the paper's number and
+    whether its range over seeds overlaps the best cell's of that env (``best``: bold); an average row over
+    the envs every method ran (None where no env has them all)."""
+    algos, envs, cell = _grid(rows)
+    cells: dict[tuple[str, str], dict[str, Any]] = {}
+    for env in envs:
+        present = [cell[(env, a)] for a in algos if (env, a) in cell]
+        top = max(present, key=lambda r: r["mean"])
+        for r in present:
+            diff = None if r.get("paper") is None else r["mean"] - r["paper"]
+            cells[(env, r["algo"])] = {**r, "diff": diff, "best": r["max"] >= top["min"]}
+    common = [e for e in envs if all((e, a) in cell for a in algos)]
+    average = None
+    if common and len(algos) > 1:
+        average = {"envs": common, "mean": {a: float(np.mean([cell[(e, a)]["mean"] for e in common])) for a in algos}}
+    return {"algos": algos, "envs": envs, "cells": cells, "average": average}
+
+
+def table_grid(rows: list[dict[str, Any]]) -> str:
+    """:func:`grid` as markdown: one line per env, one column per method; each cell the test mean (min–max)
+    ×seeds, the paper's number and the difference; bold where the range overlaps the env's best."""
+    g = grid(rows)
+    lines = ["| env | " + " | ".join(g["algos"]) + " |", "|---|" + "---|" * len(g["algos"])]
+    for env in g["envs"]:
+        parts = []
+        for a in g["algos"]:
+            c = g["cells"].get((env, a))
+            if c is None:
+                parts.append("–")
+                continue
+            text = spread(c) + ("" if c.get("paper") is None else f"; paper {_paper_text(c)} ({c['diff']:+.2f})")
+            parts.append(f"**{text}**" if c["best"] else text)
+        lines.append(f"| {env} | " + " | ".join(parts) + " |")
+    if g["average"]:
+        lines.append(f"| average ({', '.join(g['average']['envs'])}) | "
+                     + " | ".join(f"{g['average']['mean'][a]:.2f}" for a in g["algos"]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+#: the labels whose probability of improving on every other method a report gives
+PEAR_LABELS = ("pear-irl", "pear-bc")
+
+
+def improvement(runs: list[Run], key: str = "test_success", reps: int = 2000) -> list[dict[str, Any]]:
+    """rliable's probability of improvement P(X > Y) of each PEAR method X over every other method Y, with
+    its stratified-bootstrap 95% CI, over the envs where both have MIN_SEEDS_CI seeds or more (the seeds each
+    has on all of those envs); pairs without such an env are left out."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    by: dict[str, dict[str, dict[int, float]]] = {}
+    for (env, algo), members in group(runs).items():
+        by.setdefault(algo, {})[env] = {r.seed: r.final(key) for r in members}
+
+    def matrix(algo: str, envs: list[str]) -> np.ndarray | None:
+        seeds = sorted(set.intersection(*(set(by[algo][e]) for e in envs)))
+        return np.array([[by[algo][e][s] for e in envs] for s in seeds]) if len(seeds) >= MIN_SEEDS_CI else None
+
+    out = []
+    for x in [a for a in PEAR_LABELS if a in by]:
+        for y in sorted(by, key=paper_order):
+            if y == x or (y in PEAR_LABELS and PEAR_LABELS.index(y) < PEAR_LABELS.index(x)):  # each pair once
+                continue
+            envs = sorted((e for e in by[x] if e in by[y] and len(by[x][e]) >= MIN_SEEDS_CI
+                           and len(by[y][e]) >= MIN_SEEDS_CI), key=paper_order)
+            mx, my = (matrix(x, envs), matrix(y, envs)) if envs else (None, None)
+            if mx is None or my is None:
+                continue
+            np.random.seed(0)
+            point, ci = rly.get_interval_estimates({"p": (mx, my)}, lambda a, b: np.array([metrics.probability_of_improvement(a, b)]),
+                                                   reps=reps)
+            out.append({"x": x, "y": y, "envs": envs, "seeds_x": len(mx), "seeds_y": len(my),
+                        "probability": float(point["p"][0]), "ci95": [float(ci["p"][0, 0]), float(ci["p"][1, 0])]})
+    return out
