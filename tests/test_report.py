@@ -250,7 +250,7 @@ def test_report_page_aggregates_ablations_and_provenance(tmp_path, capsys):
     assert rows[("pick", "pear-bc+psi=0.5")]["mean"] == pytest.approx(0.4)
     # over both envs (seeds 0-4, which both have): ten scores, two cut at each end: mean(.2, .2, .4, .4, .6, .6)
     (agg,) = result["aggregates"]
-    assert agg["envs"] == ["bin", "pick"] and agg["seeds"] == [0, 1, 2, 3, 4] and agg["iqm"] == pytest.approx(0.4)
+    assert agg["envs"] == ["pick", "bin"] and agg["seeds"] == [0, 1, 2, 3, 4] and agg["iqm"] == pytest.approx(0.4)
     names = {Path(f).name for f in result["figures"]}
     assert {"test_success_pick.png", "performance_profiles.png", "ablation_pick_pear-bc_psi.png"} <= names
     page = (out / "index.html").read_text()

@@ -51,7 +51,7 @@ def test_a_config_and_seed_count_once_and_the_repeat_is_named(runs):
     shutil.copytree(runs / "pick-pear-irl-s0", runs / "pick-pear-irl-again-s0")
     row = next(r for r in summary(find_runs([runs])) if (r["env"], r["algo"]) == ("pick", "pear-irl"))
     assert row["n"] == 3 and row["seeds"] == [0, 1, 2] and row["mean"] == pytest.approx(0.5)
-    assert row["repeats"] == [str(runs / "pick-pear-irl-s0")] or row["repeats"] == [str(runs / "pick-pear-irl-again-s0")]
+    assert row["repeats"] == [str(runs / "pick-pear-irl-s0")]  # folders in name order: "-again-" counts first
     # IQM and its interval only with three seeds: pear-bc (2) has none, and one seed is x1, not a range
     rows = {(r["env"], r["algo"]): r for r in summary(find_runs([runs]))}
     assert rows[("pick", "pear-bc")]["iqm"] is None and rows[("pick", "pear-irl")]["iqm"] is not None
@@ -119,3 +119,13 @@ def test_the_page_loads_nothing_from_the_network_and_has_its_contents(runs, tmp_
     assert {"grid", "env-pick", "env-maze", "runs"} <= anchors
     data = json.loads((tmp_path / "rep" / "summary.json").read_text())
     assert [(p["x"], p["y"]) for p in data["probability_of_improvement"]] == []  # two seeds at most beside pear-irl's 3
+
+
+def test_the_catalogue_links_every_report_with_a_line(runs, tmp_path, capsys):
+    from pear_cli.app import run as cli
+
+    for name in ("first", "second"):
+        assert cli(["report", str(runs), "--out", str(tmp_path / "reports" / name), "--catalogue"]) == 0
+    html = (tmp_path / "reports" / "index.html").read_text()
+    assert 'href="first/index.html"' in html and 'href="second/index.html"' in html
+    assert "best mean test success: maze pear-irl 0.60, pick pear-bc 0.60" in html

@@ -213,3 +213,42 @@ def write_page(path: Path, runs: Sequence[Run], rows: list[dict[str, Any]], aggr
         run_rows=run_rows, machines=list(machines.values()), num=_num)
     path.write_text(html)
     return path
+
+
+_CATALOGUE = """<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>PEAR reports</title>
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<style>
+body { font: 15px/1.45 system-ui, sans-serif; margin: 0 auto; max-width: 1400px; padding: 0 18px 40px; color: #222; }
+table { border-collapse: collapse; font-size: 14px; } th, td { padding: 4px 10px; border-bottom: 1px solid #eee; text-align: left; vertical-align: top; }
+th { background: #f6f6f6; } .muted { color: #777; }
+</style></head><body>
+<h1>PEAR reports</h1>
+<p class="muted">Each report is one page over run folders: the env &times; method grid of final held-out success,
+curves over training, aggregates and where every run came from. Built {{ built }}.</p>
+<table><tr><th>report</th><th>runs</th><th>summary</th></tr>
+{% for r in reports %}<tr><td><a href="{{ r.href }}">{{ r.name }}</a></td><td>{{ r.runs }}</td><td>{{ r.line }}</td></tr>
+{% endfor %}</table></body></html>
+"""
+
+
+def write_catalogue(folder: Path) -> Path:
+    """``folder/index.html``: a link to every report in ``folder`` (a subfolder with index.html and
+    summary.json) with a one-line summary: its runs, envs and methods, and the best mean test success per env."""
+    import datetime as dt
+    import json
+
+    reports = []
+    for sub in sorted(p for p in folder.iterdir() if (p / "index.html").is_file() and (p / "summary.json").is_file()):
+        rows = json.loads((sub / "summary.json").read_text()).get("rows", [])
+        envs = sorted({r["env"] for r in rows}, key=paper_order)
+        best = {e: max((r for r in rows if r["env"] == e), key=lambda r: r["mean"]) for e in envs}
+        line = (f"{len(envs)} env(s), {len({r['algo'] for r in rows})} method(s); best mean test success: "
+                + ", ".join(f"{e} {b['algo']} {b['mean']:.2f}" for e, b in best.items()))
+        reports.append({"name": sub.name, "href": f"{sub.name}/index.html", "line": line,
+                        "runs": sum(r["n"] + len(r.get("repeats", [])) for r in rows)})
+    env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
+    path = folder / "index.html"
+    path.write_text(env.from_string(_CATALOGUE).render(
+        reports=reports, built=dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")))
+    return path

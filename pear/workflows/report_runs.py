@@ -245,10 +245,10 @@ def paper_order(name: str) -> tuple[int, str, tuple]:
 
 def group(runs: list[Run]) -> dict[tuple[str, str], list[Run]]:
     """(env, label) -> its runs, one per seed, in the paper's order. A second run of the same config and seed
-    (an ablation whose value equals the preset's) is not another seed: the first by path counts, and
-    :func:`repeats` names the others."""
+    (an ablation whose value equals the preset's) is not another seed: the first in ``runs`` counts (the
+    report's first root), and :func:`repeats` names the others."""
     out: dict[tuple[str, str], dict[int, Run]] = {}
-    for r in sorted(runs, key=lambda r: str(r.path)):
+    for r in runs:
         out.setdefault((r.env, r.algo), {}).setdefault(r.seed, r)
     keys = sorted(out, key=lambda k: (paper_order(k[0]), paper_order(k[1])))
     return {k: [out[k][s] for s in sorted(out[k])] for k in keys}
@@ -259,7 +259,7 @@ def repeats(runs: list[Run]) -> dict[tuple[str, str], list[tuple[int, Path, Path
     counted: same config, same seed, another folder."""
     counted = {(k, r.seed): r for k, members in group(runs).items() for r in members}
     out: dict[tuple[str, str], list[tuple[int, Path, Path]]] = {}
-    for r in sorted(runs, key=lambda r: str(r.path)):
+    for r in runs:
         first = counted[((r.env, r.algo), r.seed)]
         if first is not r:
             out.setdefault((r.env, r.algo), []).append((r.seed, first.path, r.path))

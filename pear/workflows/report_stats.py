@@ -73,11 +73,11 @@ def task_aggregates(runs: list[Run], key: str = "test_success") -> list[dict[str
     for (env, algo), members in group(runs).items():
         by_algo.setdefault(algo, {})[env] = {r.seed: r.final(key) for r in members}
     out = []
-    for algo, envs in sorted(by_algo.items()):
+    for algo, envs in sorted(by_algo.items(), key=lambda kv: paper_order(kv[0])):
         seeds = sorted(set.intersection(*(set(v) for v in envs.values())))
         if len(envs) < 2 or not seeds:
             continue
-        names = sorted(envs)
+        names = sorted(envs, key=paper_order)
         scores = np.array([[envs[e][s] for e in names] for s in seeds])
         point, lo, hi = iqm_ci(scores) if len(seeds) >= MIN_SEEDS_CI else (None, None, None)
         out.append({"algo": algo, "envs": names, "seeds": seeds, "metric": key, "iqm": point,

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Rebuild every committed report under results/reports/ from its run folders, then the page that links them
+# (results/reports/index.html). Run from the repository root: bash scripts/reports.sh [NAME...] (default: all).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PEAR=${PEAR:-.venv/bin/pear}
+shopt -s nullglob
+declare -A RUNS=(
+  [paper-table]="results/paper-table"
+  [baselines]="results/paper-table results/baselines"
+  [ablations]="$(echo results/paper-table/pear-{irl,bc}-{maze,pick}-s* results/baselines/{rpl,hac,bc,flat}-{maze,pick}-s*) results/ablations"
+  [paper-preset]="$(echo results/paper-table/pear-{irl,bc}-pick-s*) results/paper-preset results/preset-pairs"
+  [diagnostics]="results/diagnostics/cpu-preset results/diagnostics/maze results/diagnostics/pick"
+  [relabel-modes]="$(echo results/paper-table/pear-{irl,bc}-{maze,pick,bin,hollow}-s*) results/relabel-modes"
+)
+names=("$@")
+[ ${#names[@]} -gt 0 ] || names=(paper-table baselines ablations paper-preset diagnostics relabel-modes)
+for name in "${names[@]}"; do
+  [ -n "${RUNS[$name]+x}" ] || { echo "error: no report named $name (choose: ${!RUNS[*]})" >&2; exit 2; }
+  [ "$name" != relabel-modes ] || [ -d results/relabel-modes ] || { echo "$name: no runs yet, skipped"; continue; }
+  # shellcheck disable=SC2086  # the run lists are word lists
+  rm -rf "results/reports/$name"  # a figure the new report no longer draws must not linger (git has the old one)
+  $PEAR report ${RUNS[$name]} --out "results/reports/$name" --catalogue > /dev/null
+  echo "results/reports/$name"
+done
+# the tables results/README.md embeds (between <!-- NAME: FILE --> and <!-- /NAME -->) follow their files
+.venv/bin/python - <<'PY'
+import re
+from pathlib import Path
+
+readme = Path("results/README.md")
+text = readme.read_text()
+embed = lambda m: f"<!-- {m[1]}: {m[2]} -->\n{Path(m[2]).read_text()}<!-- /{m[1]} -->"  # noqa: E731
+readme.write_text(re.sub(r"<!-- ([\w-]+): (\S+) -->\n.*?<!-- /\1 -->", embed, text, flags=re.S))
+PY
