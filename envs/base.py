@@ -282,6 +282,23 @@ class PearGoalEnv(gym.Env):
             scene.ngeom += 1
         return self._renderer.render()
 
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """Pixel coordinates (u to the right, v down) of world points in the image of the last render(): a
+        picture can label what it drew. The scene holds two eye cameras a pupil distance apart; a mono
+        image is seen from their midpoint."""
+        if self._renderer is None:
+            raise RuntimeError("project() needs a render() first")
+        left, right_eye = self._renderer.scene.camera[0], self._renderer.scene.camera[1]
+        pos = (np.asarray(left.pos) + np.asarray(right_eye.pos)) / 2
+        fwd, up = np.asarray(left.forward), np.asarray(left.up)
+        right = np.cross(fwd, up)
+        d = np.atleast_2d(np.asarray(points, dtype=np.float64)) - pos
+        depth = d @ fwd
+        x, y = left.frustum_near * (d @ right) / depth, left.frustum_near * (d @ up) / depth
+        half_h = (left.frustum_top - left.frustum_bottom) / 2
+        half_w = half_h * self.width / self.height
+        return np.stack([(x + half_w) / (2 * half_w) * self.width, (left.frustum_top - y) / (2 * half_h) * self.height], -1)
+
     @functools.cached_property
     def _arm_geoms(self) -> np.ndarray:
         """Geoms that ``render_hide_arm`` hides: the robot's, fingers included (bodies named ``robot0:...``);

@@ -455,6 +455,8 @@ def subgoal_picture(run_dir: str | Path, out: str | Path, *, split: str = "test"
                                   + [(sg, rgba) for sg, rgba in zip(p["subgoals"], order)]
                                   + [(reached, REACHED_RGBA) for reached in p["reached"]])
             images.append(env.render())
+            p["pixels"] = {"subgoals": env.project(np.array(p["subgoals"])).tolist() if p["subgoals"] else [],
+                           "reached": env.project(np.array(p["reached"])).tolist() if p["reached"] else []}
     finally:
         env.close()
     title_px, legend_px = 40, 36
@@ -462,13 +464,21 @@ def subgoal_picture(run_dir: str | Path, out: str | Path, *, split: str = "test"
                              figsize=(len(images) * width / 100, (height + title_px + legend_px) / 100))
     for ax, image, p in zip(axes[0], images, panels):
         ax.imshow(image)
+        # each subgoal numbered in the order proposed and joined to where the low level got c steps later
+        pixels = p.pop("pixels")
+        for k, (sg, reached) in enumerate(zip(pixels["subgoals"], pixels["reached"]), 1):
+            ax.plot([sg[0], reached[0]], [sg[1], reached[1]], color="white", lw=1.0, alpha=0.9)
+            ax.annotate(str(k), sg, xytext=(4, -4), textcoords="offset points", fontsize=8, color="black",
+                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
+        ax.set_xlim(0, image.shape[1])
+        ax.set_ylim(image.shape[0], 0)
         ax.set_axis_off()
-        ax.set_title(f"{p['env_steps']:,} env steps: {'success' if p['success'] else 'failure'} "
-                     f"({len(p['subgoals'])} subgoals)", fontsize=11)
+        ax.set_title(f"{split} configuration {index}, {p['env_steps']:,} env steps: "
+                     f"{'success' if p['success'] else 'failure'} ({len(p['subgoals'])} subgoals)", fontsize=11)
     from matplotlib.patches import Patch
     first, last = subgoal_colours(2)
-    legend = [(GOAL_RGBA, "goal"), (START_RGBA, "start"), (first, "first subgoal"), (last, "last subgoal"),
-              (REACHED_RGBA, "reached after c steps")]
+    legend = [(GOAL_RGBA, "goal"), (START_RGBA, "start"), (first, "first subgoal (1, 2, ... in order)"),
+              (last, "last subgoal"), (REACHED_RGBA, "reached after c steps (joined to its subgoal)")]
     fig.legend(handles=[Patch(color=c[:3], label=t) for c, t in legend], loc="lower center", ncol=len(legend),
                frameon=False, fontsize=10)
     total = height + title_px + legend_px
