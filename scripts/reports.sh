@@ -20,7 +20,7 @@ for name in "${names[@]}"; do
   [ "$name" != relabel-modes ] || [ -d results/relabel-modes ] || { echo "$name: no runs yet, skipped"; continue; }
   # shellcheck disable=SC2086  # the run lists are word lists
   rm -rf "results/reports/$name"  # a figure the new report no longer draws must not linger (git has the old one)
-  $PEAR report ${RUNS[$name]} --out "results/reports/$name" --catalogue > /dev/null
+  $PEAR report ${RUNS[$name]} --out "results/reports/$name" --catalogue --json > /dev/null
   echo "results/reports/$name"
 done
 # the tables results/README.md embeds (between <!-- NAME: FILE --> and <!-- /NAME -->) follow their files

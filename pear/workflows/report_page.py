@@ -56,10 +56,10 @@ with the deterministic actor; test configurations are held out from the demos an
 {%- endmacro %}
 <div class="scroll"><table class="grid">
 {% if not transposed %}<tr><th>env</th>{% for a in grid.algos %}<th>{{ a|breakable }}</th>{% endfor %}</tr>
-{% for env in grid.envs %}<tr><td>{{ env }}</td>{% for a in grid.algos %}<td>{{ cell(grid.cells.get((env, a))) }}</td>{% endfor %}</tr>
+{% for env in grid.envs %}<tr><td>{{ env|breakable }}</td>{% for a in grid.algos %}<td>{{ cell(grid.cells.get((env, a))) }}</td>{% endfor %}</tr>
 {% endfor %}
 {% if grid.average %}<tr><td>average<span class="sub">{{ grid.average.envs|join(", ") }}</span></td>{% for a in grid.algos %}<td>{{ "%.2f"|format(grid.average.mean[a]) }}</td>{% endfor %}</tr>{% endif %}
-{% else %}<tr><th>method</th>{% for env in grid.envs %}<th>{{ env }}</th>{% endfor %}{% if grid.average %}<th>average<span class="sub">{{ grid.average.envs|join(", ") }}</span></th>{% endif %}</tr>
+{% else %}<tr><th>method</th>{% for env in grid.envs %}<th>{{ env|breakable }}</th>{% endfor %}{% if grid.average %}<th>average<span class="sub">{{ grid.average.envs|join(", ") }}</span></th>{% endif %}</tr>
 {% for a in grid.algos %}<tr><td>{{ a|breakable }}</td>{% for env in grid.envs %}<td>{{ cell(grid.cells.get((env, a))) }}</td>{% endfor %}{% if grid.average %}<td>{{ "%.2f"|format(grid.average.mean[a]) }}</td>{% endif %}</tr>
 {% endfor %}{% endif %}
 </table></div>
@@ -221,7 +221,7 @@ _CATALOGUE = """<!doctype html>
 <style>
 body { font: 15px/1.45 system-ui, sans-serif; margin: 0 auto; max-width: 1400px; padding: 0 18px 40px; color: #222; }
 table { border-collapse: collapse; font-size: 14px; } th, td { padding: 4px 10px; border-bottom: 1px solid #eee; text-align: left; vertical-align: top; }
-th { background: #f6f6f6; } .muted { color: #777; }
+th { background: #f6f6f6; } .muted { color: #777; } td:first-child { white-space: nowrap; }
 </style></head><body>
 <h1>PEAR reports</h1>
 <p class="muted">Each report is one page over run folders: the env &times; method grid of final held-out success,
