@@ -10,7 +10,8 @@ import typer
 from rich.table import Table
 
 from pear.errors import UsageError
-from pear_cli.common import out_console, parse_sets, print_json
+from pear.overrides import parse_sets
+from pear_cli.common import out_console, print_json
 
 
 def register(app: typer.Typer) -> None:

@@ -11,7 +11,8 @@ from rich.table import Table
 from pear.errors import PearError, UsageError
 from pear.splits import MAX_SEED, SPLIT_SIZE
 
-from pear_cli.common import err_console, export_with_progress, parse_sets, print_json, progress_bar
+from pear.overrides import parse_sets
+from pear_cli.common import err_console, export_with_progress, print_json, progress_bar
 
 
 def register(app: typer.Typer) -> None:

@@ -7,7 +7,8 @@ from typing import Optional
 
 import typer
 
-from pear_cli.common import DEVICE_HELP, out_console, parse_sets, print_json
+from pear.overrides import parse_sets
+from pear_cli.common import DEVICE_HELP, out_console, print_json
 
 
 def register(app: typer.Typer) -> None:

@@ -31,14 +31,18 @@ def report(
     width: int = typer.Option(640, "--width", min=1, max=16384, help="Width of each --subgoals panel in pixels."),
     height: int = typer.Option(480, "--height", min=1, max=16384, help="Height of each --subgoals panel in pixels "
                                "(a 40-pixel title row is added)."),
+    catalogue: bool = typer.Option(False, "--catalogue", help="Also rewrite index.html of --out's parent "
+                                   "folder: a link to every report there with a one-line summary."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
 ) -> None:
     """Plot test success (mean line, min-max band over seeds, final evaluation included) and
-    non-stationarity per env, rliable's performance profiles over envs and one figure per ablation axis;
-    write summary.json / summary.md (final success mean, range, IQM with a 95% stratified-bootstrap CI,
-    train success, the paper's number, minutes per run), table_by_env.md (the paper's layout: a line per
-    env), table_algo_by_env.md (a line per algorithm, a column per env) and index.html, a page with every
-    table and figure and where each run came from; with --subgoals, a picture per run of the subgoals its high
+    non-stationarity per env, subgoals per demo over training and demo 0's segments, rliable's performance
+    profiles and aggregate intervals over envs and one figure per ablation axis; write summary.json /
+    summary.md (final success mean, range, IQM with a 95% stratified-bootstrap CI from three seeds, train
+    success, the paper's number, minutes per run, probability of improvement), table_grid.md (env x
+    method), table_by_env.md (the paper's layout: a line per env), table_algo_by_env.md (a line per
+    algorithm, a column per env) and index.html, a page with the grid first, every figure by env and where
+    each run came from; with --subgoals, a picture per run of the subgoals its high
     level proposes at the start, middle and end of training (the paper's subgoal-evolution figure). The
     --out folder appears only when complete."""
     offscreen_gl()
@@ -54,9 +58,13 @@ def report(
         raise UsageError(f"--snapshot-steps are env steps (>= 0), got {snapshot_steps!r}")
     pictures = {"index": index, "steps": steps, "width": width, "height": height} if subgoals else None
     result = build_report(runs, out, overwrite=overwrite, subgoals=pictures)
+    if catalogue:
+        from pear.workflows.report_page import write_catalogue
+
+        result["catalogue"] = str(write_catalogue(out.parent))
     if as_json:
         print_json(result)
         return
     out_console.print(markdown_table(result["summary"]))
-    for f in result["figures"] + result["tables"] + [result["page"]]:
+    for f in result["figures"] + result["tables"] + [result["page"]] + ([result["catalogue"]] if catalogue else []):
         err_console.print(f"wrote {f}")

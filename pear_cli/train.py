@@ -11,7 +11,8 @@ from rich.table import Table
 from pear.errors import UsageError
 from pear.learn.algos import ALGOS
 from pear.splits import MAX_SEED
-from pear_cli.common import DEVICE_HELP, err_console, out_console, parse_sets, print_json, progress_bar
+from pear.overrides import parse_sets
+from pear_cli.common import DEVICE_HELP, err_console, out_console, print_json, progress_bar
 
 if TYPE_CHECKING:
     from pear.learn.config import TrainConfig

@@ -36,3 +36,24 @@ def test_ray_sweep_on_a_local_ray_instance(demos, tmp_path):
         assert _mtimes(out) == before
     finally:
         ray.shutdown()
+
+
+@pytest.mark.slow
+def test_a_two_job_suite_through_a_local_ray_cluster(tmp_path):
+    """The tiny suite of test_suites.py (two jobs, their demo file collected by the first) as Ray tasks."""
+    import json
+    import time
+
+    from test_suites import NAMES, TINY, sweep
+
+    (tmp_path / "tiny.toml").write_text(TINY)
+    t0 = time.perf_counter()
+    ctx = ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        address = ctx.address_info["gcs_address"]
+        done = json.loads(sweep("--suite", "tiny.toml", "--launcher", "ray", "--ray-address", address,
+                                "--harvest", "results", "--json", cwd=tmp_path).stdout)
+    finally:
+        ray.shutdown()
+    assert done["counts"]["ran"] == 2 and sorted(p.name for p in (tmp_path / "results").iterdir()) == NAMES
+    assert time.perf_counter() - t0 < 90

@@ -39,6 +39,7 @@ from filelock import FileLock, Timeout
 from pear.errors import DataError, Interrupted, SystemRefused, UsageError
 from pear.learn.run_folder import METRICS
 from pear.outputs import is_busy, is_temporary, write_text
+from pear.overrides import parse_sets
 
 MARKER = "sweep_done.json"
 LOG = "sweep.log"
@@ -47,8 +48,17 @@ INTERRUPTED = "sweep interrupted; finished jobs are marked done, rerun the same 
 
 
 @dataclass(frozen=True)
+class Prepare:
+    """A file a job needs, and the command (``python *args``) that makes it where it is missing."""
+
+    path: str
+    args: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class Job:
-    """One unit of work: ``python *args`` in ``cwd``, writing into ``run_dir``."""
+    """One unit of work: ``python *args`` in ``cwd``, writing into ``run_dir``, once the files of
+    ``prepare`` exist (each made by the first job that needs it, under a lock beside it)."""
 
     name: str
     run_dir: str
@@ -56,6 +66,7 @@ class Job:
     spec: dict[str, Any] = field(default_factory=dict, hash=False)
     resume_args: tuple[str, ...] = ("--resume",)
     cwd: str = ""
+    prepare: tuple[Prepare, ...] = ()
 
 
 @dataclass
@@ -63,7 +74,7 @@ class JobResult:
     name: str
     run_dir: str
     spec: dict[str, Any]
-    status: str  # ran | resumed | skipped | failed | busy
+    status: str  # ran | resumed | skipped | failed | busy | harvested | not started (past --until)
     rc: int | None = None
     wall_s: float = 0.0
     metrics: dict[str, Any] = field(default_factory=dict)
@@ -127,6 +138,9 @@ def run_job(job: Job) -> JobResult:
         argv = [sys.executable, *job.args, *(job.resume_args if resumed else ())]
         t0 = time.perf_counter()
         with open(run / LOG, "ab") as log:
+            for prep in job.prepare:
+                if not _prepared(prep, job.cwd, log):
+                    return JobResult(job.name, job.run_dir, job.spec, "failed", 1, time.perf_counter() - t0)
             log.write(f"\n$ {' '.join(argv)}\n".encode())
             log.flush()
             proc = subprocess.Popen(argv, cwd=job.cwd or None, stdout=log, stderr=subprocess.STDOUT,
@@ -154,6 +168,20 @@ def run_job(job: Job) -> JobResult:
     return JobResult(job.name, job.run_dir, job.spec, status, rc, wall, last_metrics(job.run_dir))
 
 
+def _prepared(prep: Prepare, cwd: str, log) -> bool:
+    """Make ``prep.path`` unless it exists (another job may be making it: wait for its lock); False if the
+    command failed (its output is in the job's log)."""
+    path = Path(cwd or ".", prep.path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(path) + ".lock"):
+        if path.exists():
+            return True
+        log.write(f"\n$ {' '.join([sys.executable, *prep.args])}\n".encode())
+        log.flush()
+        return subprocess.run([sys.executable, *prep.args], cwd=cwd or None, stdout=log, stderr=subprocess.STDOUT,
+                              stdin=subprocess.DEVNULL).returncode == 0 and path.exists()
+
+
 def _stop_live() -> None:
     """Terminate the job processes this process started (on Ctrl-C / SIGTERM)."""
     with _LIVE_LOCK:
@@ -170,11 +198,22 @@ def _stop_live() -> None:
 Callback = Callable[[JobResult], None]
 
 
-def run_local(jobs: Sequence[Job], workers: int, on_result: Callback | None = None) -> list[JobResult]:
-    """Run jobs on ``workers`` parallel job processes; results in the order of ``jobs``."""
+def _before(until: float | None, job: Job, on_start: Callable[[Job], None] | None) -> JobResult | None:
+    """A job past ``until`` (epoch seconds) is not started: its result says so; else ``on_start`` is told."""
+    if until is not None and time.time() >= until and job_state(job) != "done":
+        return JobResult(job.name, job.run_dir, job.spec, "not started")
+    if on_start:
+        on_start(job)
+    return None
+
+
+def run_local(jobs: Sequence[Job], workers: int, on_result: Callback | None = None, *, until: float | None = None,
+              on_start: Callable[[Job], None] | None = None) -> list[JobResult]:
+    """Run jobs on ``workers`` parallel job processes, starting none after ``until`` (epoch seconds);
+    results in the order of ``jobs``."""
     results: dict[str, JobResult] = {}
     pool = ThreadPoolExecutor(max_workers=max(1, workers))
-    futures = {pool.submit(run_job, j): j for j in jobs}
+    futures = {pool.submit(lambda j=j: _before(until, j, on_start) or run_job(j)): j for j in jobs}
     try:
         pending = set(futures)
         while pending:
@@ -193,8 +232,9 @@ def run_local(jobs: Sequence[Job], workers: int, on_result: Callback | None = No
 
 
 def run_ray(jobs: Sequence[Job], address: str | None, workers: int | None,
-            on_result: Callback | None = None) -> list[JobResult]:
-    """Run jobs as Ray tasks (one CPU each), at most ``workers`` at a time.
+            on_result: Callback | None = None, *, until: float | None = None,
+            on_start: Callable[[Job], None] | None = None) -> list[JobResult]:
+    """Run jobs as Ray tasks (one CPU each), at most ``workers`` at a time, starting none after ``until``.
 
     ``address`` (or ``RAY_ADDRESS``) names an existing cluster; with neither, a local Ray instance is
     started for the sweep and shut down after it.
@@ -216,6 +256,12 @@ def run_ray(jobs: Sequence[Job], address: str | None, workers: int | None,
         while queue or running:
             while queue and len(running) < limit:
                 job = queue.pop(0)
+                skipped = _before(until, job, on_start)
+                if skipped is not None:
+                    results[job.name] = skipped
+                    if on_result:
+                        on_result(skipped)
+                    continue
                 running[task.remote(job)] = job
             done, _ = ray.wait(list(running), num_returns=1, timeout=0.5)
             for ref in done:
@@ -235,8 +281,9 @@ def run_ray(jobs: Sequence[Job], address: str | None, workers: int | None,
 
 def train_jobs(envs: Iterable[str], algos: Iterable[str], seeds: Iterable[int], root: str | os.PathLike, *,
                preset: str = "cpu", steps: int | None = None, demos: str | None = None,
-               sets: Sequence[str] = ()) -> list[Job]:
-    """The grid envs x algos x seeds as ``pear train`` jobs, one run folder each under ``root``.
+               sets: Sequence[str] = (), threads: int | None = None) -> list[Job]:
+    """The grid envs x algos x seeds as ``pear train`` jobs, one run folder each under ``root``; ``threads``
+    adds --set threads=N (the speed, not the run: no part of a job's spec).
 
     ``demos`` may contain ``{env}`` (e.g. ``data/{env}_demos.h5``); relative paths are taken from the
     current folder, which is also the jobs' working folder.
@@ -257,7 +304,7 @@ def train_jobs(envs: Iterable[str], algos: Iterable[str], seeds: Iterable[int], 
                     args += ["--steps", str(steps)]
                 if spec["demos"]:
                     args += ["--demos", spec["demos"]]
-                for s in sets:
+                for s in [*sets, *([f"threads={threads}"] if threads else [])]:
                     args += ["--set", s]
                 jobs.append(Job(name, str(run_dir), tuple(args), spec, ("--resume",), cwd))
     if len({j.name for j in jobs}) != len(jobs):
@@ -282,7 +329,7 @@ def check_jobs(jobs: Sequence[Job], overrides: dict[str, Any] | None = None) -> 
             pear.envs.env_class(env)
         else:
             pear.envs.resolve(env)
-        values = {**overrides, "seed": spec["seed"]}
+        values = {**overrides, **parse_sets(spec.get("sets", ())), "seed": spec["seed"]}
         if spec.get("steps") is not None:
             values["steps"] = spec["steps"]
         demos = spec.get("demos") or values.get("demos")
@@ -295,6 +342,9 @@ def check_jobs(jobs: Sequence[Job], overrides: dict[str, Any] | None = None) -> 
         except UsageError as exc:
             raise UsageError(f"job {job.name}: {exc}") from None
         key = (cfg.demos, env, cfg.algo)
+        made_by_job = any(Path(job.cwd or ".", p.path) == Path(job.cwd or ".", cfg.demos) for p in job.prepare)
+        if made_by_job and not Path(job.cwd or ".", cfg.demos).exists():
+            continue  # collected by the first job that needs it; its env is the suite's demos table's
         if key not in checked:
             checked.add(key)
             try:
@@ -305,6 +355,25 @@ def check_jobs(jobs: Sequence[Job], overrides: dict[str, Any] | None = None) -> 
 
 def _safe(name: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "._" else "_" for ch in name)
+
+
+def parse_until(text: str) -> float:
+    """``08:10`` (today, or tomorrow once past) or ``2026-12-24 08:10``, local time -> epoch seconds."""
+    import datetime as dt
+
+    text = text.strip()
+    for fmt in ("%Y-%m-%d %H:%M", "%Y-%m-%dT%H:%M", "%H:%M"):
+        try:
+            when = dt.datetime.strptime(text, fmt)
+        except ValueError:
+            continue
+        if fmt == "%H:%M":
+            now = dt.datetime.now()
+            when = now.replace(hour=when.hour, minute=when.minute, second=0, microsecond=0)
+            if when < now - dt.timedelta(minutes=1):
+                when += dt.timedelta(days=1)
+        return when.timestamp()
+    raise UsageError(f"--until takes a time like 08:10 or '2026-12-24 08:10', got {text!r}")
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -319,3 +388,34 @@ def parse_seeds(text: str) -> list[int]:
     if not seeds:
         raise UsageError("--seeds is empty")
     return seeds
+
+
+#: the small files of a finished run a sweep gathers (``harvest``): what a report and its provenance need
+HARVEST = ("config.json", "env.json", "metrics.jsonl", "provenance.json", "demos.json", "demo0.json")
+
+
+def harvested(job: Job, dest_root: str | os.PathLike) -> bool:
+    """Whether ``dest_root/<job name>/`` holds a finished run (its metrics end with the final evaluation):
+    a sweep on a fresh machine, whose run folders are gone, skips it."""
+    rows = Path(dest_root) / job.name / METRICS
+    return rows.is_file() and bool(last_metrics(rows.parent).get("final"))
+
+
+def harvest(result: JobResult, dest_root: str | os.PathLike) -> Path | None:
+    """Copy a finished job's small files into ``dest_root/<job name>/`` (written under a temporary name and
+    renamed, so a folder there is always whole); None for a job that has not finished."""
+    import shutil
+
+    if result.status not in ("ran", "resumed", "skipped"):
+        return None
+    dest = Path(dest_root) / result.name
+    if (dest / METRICS).exists():
+        return dest
+    tmp = dest.with_name(f".{dest.name}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    for name in HARVEST:
+        if (Path(result.run_dir) / name).is_file():
+            shutil.copy2(Path(result.run_dir) / name, tmp / name)
+    tmp.rename(dest)
+    return dest

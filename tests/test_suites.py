@@ -1,0 +1,92 @@
+"""`pear sweep --suite`: a suite file's jobs run through the local launcher (and a real local Ray cluster in
+test_sweep_ray.py), its demo file collected once by the first job, finished runs gathered with --harvest
+and skipped on a fresh machine, --until respected, and a bad suite file refused with one line."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from test_sweep import ENV
+
+TINY = """
+description = "two smoke-size PEAR-BC runs on pick"
+
+[[jobs]]
+seed = [0, 1]
+env = "pick"
+algo = "pear-bc"
+variant = "tiny"
+demos = "pick_two"
+set = { steps = 50, eval_episodes = 1, eval_train_episodes = 1, final_eval_episodes = 1, updates_per_episode = 2, batch_size = 32 }
+
+[demos.pick_two]
+env = "pick"
+episodes = 2
+"""
+NAMES = ["pear-bc-pick-tiny-s0", "pear-bc-pick-tiny-s1"]
+
+
+def sweep(*args: str, cwd: Path, check: bool = True) -> subprocess.CompletedProcess:
+    proc = subprocess.run([sys.executable, "-m", "pear_cli", "sweep", *args], capture_output=True, text=True,
+                          env=ENV, cwd=cwd, timeout=300)
+    if check:
+        assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
+
+
+@pytest.fixture()
+def suite(tmp_path) -> Path:
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY)
+    return path
+
+
+@pytest.mark.slow
+def test_a_suite_runs_collects_its_demos_once_and_is_gathered(suite, tmp_path):
+    listed = json.loads(sweep("--suite", str(suite), "--list", "--json", cwd=tmp_path).stdout)
+    assert [j["name"] for j in listed] == NAMES and "--set" in listed[0]["command"]
+    done = json.loads(sweep("--suite", str(suite), "--workers", "2", "--threads", "1", "--harvest", "results",
+                            "--json", cwd=tmp_path).stdout)
+    assert done["counts"]["ran"] == 2 and done["out"] == "runs/tiny"
+    assert (tmp_path / "data" / "pick_two_demos.h5").is_file()
+    collects = sum((tmp_path / "runs" / "tiny" / n / "sweep.log").read_text().count(" collect ") for n in NAMES)
+    assert collects == 1  # the first job made it, the other found it
+    for name in NAMES:
+        gathered = tmp_path / "results" / name
+        assert {p.name for p in gathered.iterdir()} >= {"config.json", "metrics.jsonl", "provenance.json", "env.json"}
+        cfg = json.loads((gathered / "config.json").read_text())
+        assert cfg["threads"] == 1 and cfg["steps"] == 50
+    again = json.loads(sweep("--suite", str(suite), "--json", cwd=tmp_path).stdout)
+    assert again["counts"]["skipped"] == 2  # their folders hold sweep_done.json
+    # a fresh machine: the run folders are gone, the gathered runs are in git
+    fresh = json.loads(sweep("--suite", str(suite), "--out", "elsewhere", "--harvest", "results", "--json",
+                             cwd=tmp_path).stdout)
+    assert fresh["counts"]["harvested"] == 2 and not (tmp_path / "elsewhere").exists()
+
+
+def test_a_deadline_that_has_passed_starts_nothing(suite, tmp_path):
+    past = json.loads(sweep("--suite", str(suite), "--until", "2000-01-01 00:00", "--json", cwd=tmp_path).stdout)
+    assert past["counts"]["not started"] == 2 and not (tmp_path / "runs").exists()
+    bad = sweep("--suite", str(suite), "--until", "soon", cwd=tmp_path, check=False)
+    assert bad.returncode == 2 and "--until takes a time" in bad.stderr
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[[jobs]]\nenv = 'pick'\nalgo = 'bc'\n", "needs env, algo and seed"),
+    ("jobz = 1\n", "unknown key(s) jobz"),
+    ("[[jobs]]\nenv = 'pick'\nalgo = 'bc'\nseed = 0\nsett = {a = 1}\n", "unknown key(s) sett"),
+    ("[[jobs]\n", "not a suite (TOML"),
+    ("[[jobs]]\nenv = 'pick'\nalgo = 'nope'\nseed = 0\n", "unknown algo"),
+    ("[[jobs]]\nenv = 'pick'\nalgo = 'bc'\nseed = [0, 0]\n", "names two jobs alike"),
+])
+def test_a_bad_suite_is_one_line(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    proc = sweep("--suite", str(path), cwd=tmp_path, check=False)
+    assert proc.returncode in (2, 3) and message in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
