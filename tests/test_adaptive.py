@@ -132,7 +132,10 @@ def test_the_report_draws_the_statistics_and_refuses_bad_ones(demos, tmp_path, c
     entries = [e for r in rows for e in r.get("relabel", [])]
     steps, means = load_run(runs / "r").series("relabel/subgoals_mean")
     assert steps.tolist() == [0, 120, 240] and means.tolist() == [e["subgoals_mean"] for e in entries]
-    names = [Path(f).name for f in build_report([runs], tmp_path / "rep")["figures"]]
+    built = build_report([runs], tmp_path / "rep")
+    assert built["summary"][0]["subgoals_per_demo"] == pytest.approx(entries[-1]["subgoals_mean"])
+    assert f"{entries[-1]['subgoals_mean']:.1f} subgoals/demo" in (tmp_path / "rep" / "table_grid.md").read_text()
+    names = [Path(f).name for f in built["figures"]]
     assert f"relabel_subgoals_mean_{ENV}.png" in names
     assert any(n.startswith(f"demo_segments_{ENV}_") for n in names)
     # a statistic that is no number is bad data (exit 3) with one line

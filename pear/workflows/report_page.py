@@ -52,6 +52,7 @@ with the deterministic actor; test configurations are held out from the demos an
 {% if c.best %}<b>{% endif %}{{ "%.2f"|format(c.mean) }}{% if c.n > 1 %} ({{ "%.2f"|format(c.min) }}&ndash;{{ "%.2f"|format(c.max) }}){% endif %} &times;{{ c.n }}{% if c.best %}</b>{% endif %}
 {%- if c.repeats %} <span class="flag" title="{{ c.repeats|join(', ') }}">+{{ c.repeats|length }} repeat</span>{% endif %}
 {%- if c.paper is not none %}<span class="sub">paper {{ "%.2f"|format(c.paper) }}{% if c.paper_protocol == "train" %}&dagger;{% endif %} ({{ "%+.2f"|format(c.diff) }})</span>{% endif %}
+{%- if c.subgoals_per_demo is not none %}<span class="sub">{{ "%.1f"|format(c.subgoals_per_demo) }} subgoals/demo</span>{% endif %}
 {%- else %}&ndash;{% endif %}
 {%- endmacro %}
 <div class="scroll"><table class="grid">
@@ -66,7 +67,8 @@ with the deterministic actor; test configurations are held out from the demos an
 <p class="muted">Each cell: mean final test success over seeds, (min&ndash;max) where there are two or more,
 &times;n the number of seeds; bold where that range overlaps the best cell's of the env. Below it the paper's number
 (read by eye from its curves, &plusmn;0.03; &dagger;: train success, the paper had no held-out rollouts there)
-and our difference to it. The average covers only the envs every method ran. A config and seed is counted once:
+and our difference to it, and where the runs logged it, the mean subgoals per demo of their last
+re-population of D_g. The average covers only the envs every method ran. A config and seed is counted once:
 a second run of it (same config, another folder) is marked as a repeat and left out.</p>
 
 {% if aggregates or improvement %}<h2 id="over-envs">Over all environments</h2>

@@ -7,7 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from pear.workflows.report_runs import PAPER_TRAIN_PROTOCOL, Run, cpu_seconds, group, paper_order, paper_success, repeats
+from pear.workflows.report_runs import (PAPER_TRAIN_PROTOCOL, Run, cpu_seconds, group, paper_order, paper_success,
+                                       relabel_entries, repeats)
 
 
 def iqm(values: np.ndarray) -> float:
@@ -51,6 +52,7 @@ def summary(runs: list[Run], key: str = "test_success") -> list[dict[str, Any]]:
             "mean": float(finals.mean()), "min": float(finals.min()), "max": float(finals.max()),
             "iqm": point, "iqm_ci95": None if point is None else [lo, hi],
             "repeats": [str(path) for _, _, path in again.get((env, algo), [])],
+            "subgoals_per_demo": _mean_or_none([_last_subgoals(r) for r in members]),
             "train_mean": float(np.mean(train)) if train else None,
             "train_min": float(np.min(train)) if train else None, "train_max": float(np.max(train)) if train else None,
             "paper": paper_success(env, algo), "paper_protocol": "train" if env in PAPER_TRAIN_PROTOCOL else "test",
@@ -59,6 +61,12 @@ def summary(runs: list[Run], key: str = "test_success") -> list[dict[str, Any]]:
             "cpu_time_s": _mean_or_none([cpu_seconds(r) for r in members]),
         })
     return rows
+
+
+def _last_subgoals(run: Run) -> float | None:
+    """Mean subgoals per demo at the run's last re-population of D_g (None for runs that did not log it)."""
+    entries = relabel_entries(run)
+    return float(entries[-1]["subgoals_mean"]) if entries else None
 
 
 def _mean_or_none(values: list[float | None]) -> float | None:
@@ -192,7 +200,8 @@ def grid(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 def table_grid(rows: list[dict[str, Any]]) -> str:
     """:func:`grid` as markdown: one line per env, one column per method; each cell the test mean (min–max)
-    ×seeds, the paper's number and the difference; bold where the range overlaps the env's best."""
+    ×seeds, the paper's number and the difference, and the subgoals per demo of the last re-population where
+    the runs logged it; bold where the range overlaps the env's best."""
     g = grid(rows)
     lines = ["| env | " + " | ".join(g["algos"]) + " |", "|---|" + "---|" * len(g["algos"])]
     for env in g["envs"]:
@@ -203,6 +212,8 @@ def table_grid(rows: list[dict[str, Any]]) -> str:
                 parts.append("–")
                 continue
             text = spread(c) + ("" if c.get("paper") is None else f"; paper {_paper_text(c)} ({c['diff']:+.2f})")
+            if c.get("subgoals_per_demo") is not None:
+                text += f"; {c['subgoals_per_demo']:.1f} subgoals/demo"
             parts.append(f"**{text}**" if c["best"] else text)
         lines.append(f"| {env} | " + " | ".join(parts) + " |")
     if g["average"]:
