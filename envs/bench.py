@@ -67,13 +67,20 @@ def physics_rate(env: Any, n: int, seed: int = 0) -> float:
     return n * nsub / (time.perf_counter() - t0)
 
 
-def make_reference(env_id: str) -> Any:
-    """A Gymnasium(-Robotics) environment used as a speed reference, unwrapped."""
+def make_reference(env_id: str) -> tuple[Any | None, str | None]:
+    """A Gymnasium(-Robotics) environment used as a speed reference, unwrapped and reset once, or (None, why)
+    where it does not work with the installed MuJoCo (gymnasium-robotics' Fetch envs fail on MuJoCo >= 3.12)."""
     with contextlib.redirect_stderr(io.StringIO()):  # it prints an unrelated Adroit notice at import
         import gymnasium_robotics
 
     gym.register_envs(gymnasium_robotics)
-    return gym.make(env_id).unwrapped
+    try:
+        env = gym.make(env_id).unwrapped
+        env.reset(seed=0)
+    except Exception as exc:  # noqa: BLE001 (whatever the third-party env raises, the benchmark goes on)
+        return None, (f"{env_id} does not run with mujoco {mujoco.__version__} "
+                      f"({type(exc).__name__}{': ' + str(exc) if str(exc) else ''} in gymnasium-robotics)")
+    return env, None
 
 
 def benchmark(env: Any, *, steps: int = 2000, repeats: int = 5, reference: Any | None = None) -> dict[str, Any]:

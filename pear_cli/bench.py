@@ -8,7 +8,7 @@ from typing import Optional
 import typer
 from rich.table import Table
 
-from pear_cli.common import out_console, print_json
+from pear_cli.common import err_console, out_console, print_json
 
 bench_app = typer.Typer(help="Benchmarks; each prints ratios against a baseline measured in the same run (medians).",
                         no_args_is_help=True)
@@ -34,8 +34,11 @@ def bench_env(
 
     e = pear.envs.make(env)
     ref_id = getattr(e, "reference_env_id", None)
-    ref = make_reference(ref_id) if ref_id and reference is not False else None
+    ref, skipped = make_reference(ref_id) if ref_id and reference is not False else (None, None)
     result = {"env_id": pear.envs.resolve(env).env_id} | benchmark(e, steps=steps, repeats=repeats, reference=ref)
+    if skipped:
+        result["reference_skipped"] = skipped
+        err_console.print(f"reference skipped: {skipped}", soft_wrap=True)
     if as_json:
         print_json(result)
         return

@@ -73,3 +73,22 @@ def test_bench_env_reports_ratio_against_raw_physics(capsys):
     d = json.loads(capsys.readouterr().out)
     assert d["n_substeps"] == 20 and d["bound_env_steps_per_s"] == pytest.approx(d["mj_steps_per_s"] / 20)
     assert 0.2 < d["ratio_to_bound"] < 1.5
+
+
+def test_bench_env_skips_a_reference_that_does_not_run_with_one_line(capsys, monkeypatch):
+    """gymnasium-robotics' Fetch env fails on MuJoCo >= 3.12: the benchmark goes on and says why."""
+    import pear.envs.bench as bench
+
+    make = bench.gym.make
+
+    def broken(env_id, *args, **kwargs):
+        if str(env_id).startswith("Fetch"):
+            raise AssertionError
+        return make(env_id, *args, **kwargs)
+
+    monkeypatch.setattr(bench.gym, "make", broken)
+    assert run(["bench", "env", "--env", "pick", "--steps", "20", "--repeats", "1", "--json"]) == 0
+    captured = capsys.readouterr()
+    d = json.loads(captured.out)
+    assert "reference_id" not in d and d["reference_skipped"].startswith("FetchPickAndPlace-v4 does not run with mujoco")
+    assert captured.err.strip().startswith("reference skipped: FetchPickAndPlace-v4") and len(captured.err.strip().splitlines()) == 1
