@@ -249,13 +249,16 @@ def write_subgoal_file(path, dg: SubgoalData, demo_lengths: Sequence[int], recor
                        attrs: dict) -> None:
     """D_g as HDF5 (SPEC §3): per demo the subgoal indices, its (state, subgoal, next state, goal) rows and
     the critic values each segment was chosen from. Writes ``path`` as given: callers write a temporary
-    that they rename into place (pear.outputs.atomic_output)."""
+    that they rename into place (pear.outputs.atomic_output). The file is built in memory and written in one
+    go: a full disk is then one OSError from the write, not an HDF5 failure inside h5py's object cleanup."""
+    import io
     import json
 
     import h5py
 
     offsets = np.concatenate([[0], np.cumsum([n - 1 for n in demo_lengths])])
-    with h5py.File(path, "w") as f:
+    image = io.BytesIO()
+    with h5py.File(image, "w") as f:
         f.attrs["pear_dg_format_version"] = 1
         f.attrs["relabel"] = json.dumps(attrs)
         for i, subs in enumerate(dg.subgoals):
@@ -273,3 +276,5 @@ def write_subgoal_file(path, dg: SubgoalData, demo_lengths: Sequence[int], recor
                 g.create_dataset("score_q", data=np.concatenate([c[2] for c in calls]).astype(np.float32))
         f.attrs["num_demos"] = len(dg.subgoals)
         f.attrs["num_rows"] = len(dg)
+    with open(path, "wb") as out:
+        out.write(image.getbuffer())
