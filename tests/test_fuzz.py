@@ -596,4 +596,6 @@ def run_case(w, argv, run_dir, damage_, fresh, capsys) -> None:
     assert digest(*inputs) == before, f"{argv} ({damage_}) changed an input"
     if argv[0] == "report" and code == 0:
         for row in json.loads((fresh / "report" / "summary.json").read_text())["rows"]:
-            assert all(np.isfinite(row[k]) and 0 <= row[k] <= 1 for k in ("mean", "min", "max", "iqm")), damage_
+            # the IQM only from three seeds (a one-run report has none)
+            numbers = [row[k] for k in ("mean", "min", "max", "iqm") if row[k] is not None]
+            assert len(numbers) >= 3 and all(np.isfinite(v) and 0 <= v <= 1 for v in numbers), damage_
