@@ -17,7 +17,7 @@ from pear.workflows.report_figures import (plot_ablations, plot_curves, plot_dem
 from pear.workflows.report_page import write_page
 from pear.workflows.report_runs import find_runs
 from pear.workflows.report_stats import (improvement, markdown_table, summary, table_algo_by_env, table_by_env, table_grid,
-                                         task_aggregates)
+                                         table_relabel, task_aggregates)
 
 
 #: what each figure of the report shows, and which of the paper's figures it corresponds to
@@ -83,6 +83,9 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite:
         (tmp / "table_grid.md").write_text(table_grid(rows))
         (tmp / "table_by_env.md").write_text(table_by_env(rows))
         (tmp / "table_algo_by_env.md").write_text(table_algo_by_env(rows))
+        relabel = table_relabel(runs)
+        if relabel:
+            (tmp / "table_relabel.md").write_text(relabel)
         pictures = []
         if subgoals is not None:
             for r in runs:
@@ -98,7 +101,7 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite:
     result = {"runs": len(runs), "summary": rows, "aggregates": aggregates,
               "figures": [final(f) for _, f, _ in figures + ablations] + [p["picture"] for p in pictures],
               "tables": [final("summary.json"), final("summary.md"), final("table_grid.md"), final("table_by_env.md"),
-                         final("table_algo_by_env.md")],
+                         final("table_algo_by_env.md")] + ([final("table_relabel.md")] if relabel else []),
               "page": final("index.html")}
     if subgoals is not None:
         result["subgoal_pictures"] = pictures

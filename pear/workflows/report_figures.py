@@ -12,7 +12,7 @@ import numpy as np
 from pear.errors import DataError, UsageError
 from pear.learn.run_folder import DEMO0_FILE, METRICS, read_json
 from pear.workflows.report_runs import RELABEL_PREFIX, Run, group, paper_success, relabel_entries, value_key
-from pear.workflows.report_stats import PEAR_LABELS, aligned, task_aggregates
+from pear.workflows.report_stats import PEAR_LABELS, aligned, chosen_entries, task_aggregates
 
 
 def _pyplot():
@@ -160,13 +160,6 @@ def plot_relabel(runs: list[Run], out_dir: Path) -> list[tuple[str, Path]]:
     return plot_curves(logged, out_dir, RELABEL_PREFIX + "subgoals_mean") if logged else []
 
 
-def _chosen_entries(entries: list[dict[str, Any]], n: int = 4) -> list[dict[str, Any]]:
-    """The first and last re-population and n-2 evenly between (all of them when there are n or fewer)."""
-    if len(entries) <= n:
-        return entries
-    return [entries[round(i)] for i in np.linspace(0, len(entries) - 1, n)]
-
-
 def demo_segments_picture(run: Run, out: Path) -> Path | None:
     """Demo 0's achieved goals (its two widest coordinates) and desired goal, with the subgoals D_g cut it into at the first,
     two middle and the last re-population, numbered in order; None for a run without demo0.json or
@@ -184,7 +177,7 @@ def demo_segments_picture(run: Run, out: Path) -> Path | None:
     if goal is not None and goal.shape != ag.shape[1:]:
         raise DataError(f"{run.path / DEMO0_FILE}: desired_goal has shape {goal.shape}, the achieved goals {ag.shape[1:]}")
     axes_idx = np.argsort(-np.ptp(ag, axis=0))[:2] if ag.shape[1] >= 2 else np.array([0, 0])
-    chosen = _chosen_entries(entries)
+    chosen = chosen_entries(entries)
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(chosen), figsize=(3.2 * len(chosen), 3.4), squeeze=False)
     x, y = ag[:, axes_idx[0]], ag[:, axes_idx[1]]

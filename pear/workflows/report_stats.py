@@ -257,3 +257,29 @@ def improvement(runs: list[Run], key: str = "test_success", reps: int = 2000) ->
             out.append({"x": x, "y": y, "envs": envs, "seeds_x": len(mx), "seeds_y": len(my),
                         "probability": float(point["p"][0]), "ci95": [float(ci["p"][0, 0]), float(ci["p"][1, 0])]})
     return out
+
+
+def chosen_entries(entries: list[dict[str, Any]], n: int = 4) -> list[dict[str, Any]]:
+    """The first and last re-population of D_g and n-2 evenly between (all of them when there are n or fewer)."""
+    if len(entries) <= n:
+        return entries
+    return [entries[round(i)] for i in np.linspace(0, len(entries) - 1, n)]
+
+
+def table_relabel(runs: list[Run]) -> str:
+    """What the relabeler did in each run that logged it: at its first, two middle and last re-population,
+    subgoals per demo (mean, min-max), mean segment length and the share of segments the threshold ended
+    (the rest ended at the demo's end or the cap); "" when no run logged it."""
+    lines = []
+    for (env, algo), members in group(runs).items():
+        for run in members:
+            entries = chosen_entries(relabel_entries(run))
+            if not entries:
+                continue
+            cells = [f"{int(e['env_steps']):,}: {e['subgoals_mean']:.1f} ({e['subgoals_min']}–{e['subgoals_max']}), "
+                     f"{e['segment_mean']:.0f} steps, {100 * e['ended_threshold']:.0f}%" for e in entries]
+            lines.append(f"| {env} | {algo} | {run.seed} | " + " | ".join(cells) + " |")
+    if not lines:
+        return ""
+    head = ["| env | method | seed | first | between | between | last |", "|---|---|---|---|---|---|---|"]
+    return "\n".join(head + lines) + "\n"
