@@ -278,6 +278,7 @@ def table_relabel(runs: list[Run]) -> str:
                 continue
             cells = [f"{int(e['env_steps']):,}: {e['subgoals_mean']:.1f} ({e['subgoals_min']}–{e['subgoals_max']}), "
                      f"{e['segment_mean']:.0f} steps, {100 * e['ended_threshold']:.0f}%" for e in entries]
+            cells += ["–"] * (4 - len(cells))  # fewer re-populations (fixed and single modes cut the demos once)
             lines.append(f"| {env} | {algo} | {run.seed} | " + " | ".join(cells) + " |")
     if not lines:
         return ""
