@@ -12,7 +12,7 @@ import numpy as np
 from pear.errors import DataError, UsageError
 from pear.learn.run_folder import DEMO0_FILE, METRICS, read_json
 from pear.workflows.report_runs import RELABEL_PREFIX, Run, group, paper_success, relabel_entries, value_key
-from pear.workflows.report_stats import PEAR_LABELS, aligned, chosen_entries, task_aggregates
+from pear.workflows.report_stats import MIN_SEEDS_CI, PEAR_LABELS, aligned, chosen_entries, score_matrices
 
 
 def _pyplot():
@@ -241,7 +241,7 @@ def identical_curves(entries: list[tuple[str, list[Run]]], key: str = "test_succ
     """Groups of labels whose curves are the same point for point on every seed (they draw as one line)."""
     seen: dict[tuple, list[str]] = {}
     for label, members in entries:
-        curve = tuple((r.seed, tuple(r.series(key)[0]), tuple(r.series(key)[1])) for r in members)
+        curve = tuple((r.seed, *(tuple(v) for v in r.series(key))) for r in members)
         seen.setdefault(curve, []).append(label)
     return [labels for labels in seen.values() if len(labels) > 1]
 
@@ -307,8 +307,7 @@ def plot_intervals(runs: list[Run], out_dir: Path, key: str = "test_success") ->
     from rliable import library as rly
     from rliable import metrics, plot_utils
 
-    scores = {a["algo"]: np.array([[{r.seed: r.final(key) for r in group(runs)[(e, a["algo"])]}[s] for e in a["envs"]]
-                                   for s in a["seeds"]]) for a in task_aggregates(runs, key) if a["iqm"] is not None}
+    scores = {a: m for a, (_, seeds, m) in score_matrices(runs, key).items() if len(seeds) >= MIN_SEEDS_CI}
     if not scores:
         return None
     np.random.seed(0)
@@ -339,8 +338,7 @@ def plot_profiles(runs: list[Run], out_dir: Path, key: str = "test_success") -> 
     from rliable import library as rly
     from rliable import plot_utils
 
-    scores = {a["algo"]: np.array([[{r.seed: r.final(key) for r in group(runs)[(e, a["algo"])]}[s] for e in a["envs"]]
-                                   for s in a["seeds"]]) for a in task_aggregates(runs, key)}
+    scores = {a: m for a, (_, _, m) in score_matrices(runs, key).items()}
     if not scores:
         return None
     plt = _pyplot()

@@ -73,20 +73,33 @@ def _mean_or_none(values: list[float | None]) -> float | None:
     return float(np.mean(values)) if values and all(v is not None for v in values) else None
 
 
-def task_aggregates(runs: list[Run], key: str = "test_success") -> list[dict[str, Any]]:
-    """Per algorithm with runs on two or more envs: the mean over all (seed, env) final scores, on the seeds
-    every one of those envs has, and with MIN_SEEDS_CI such seeds or more the IQM with its
-    stratified-bootstrap 95% CI (rliable; else None)."""
+def final_scores(runs: list[Run], key: str = "test_success") -> dict[str, dict[str, dict[int, float]]]:
+    """algo -> env -> seed -> final score, each config and seed once (:func:`group`)."""
     by_algo: dict[str, dict[str, dict[int, float]]] = {}
     for (env, algo), members in group(runs).items():
         by_algo.setdefault(algo, {})[env] = {r.seed: r.final(key) for r in members}
-    out = []
-    for algo, envs in sorted(by_algo.items(), key=lambda kv: paper_order(kv[0])):
+    return by_algo
+
+
+def score_matrices(runs: list[Run], key: str = "test_success") -> dict[str, tuple[list[str], list[int], np.ndarray]]:
+    """Per algorithm with runs on two or more envs, in the paper's order: its envs, the seeds every one of them
+    has, and the (seeds, envs) matrix of final scores (rliable's layout)."""
+    out = {}
+    for algo, envs in sorted(final_scores(runs, key).items(), key=lambda kv: paper_order(kv[0])):
         seeds = sorted(set.intersection(*(set(v) for v in envs.values())))
         if len(envs) < 2 or not seeds:
             continue
         names = sorted(envs, key=paper_order)
-        scores = np.array([[envs[e][s] for e in names] for s in seeds])
+        out[algo] = (names, seeds, np.array([[envs[e][s] for e in names] for s in seeds]))
+    return out
+
+
+def task_aggregates(runs: list[Run], key: str = "test_success") -> list[dict[str, Any]]:
+    """Per algorithm with runs on two or more envs: the mean over all (seed, env) final scores, on the seeds
+    every one of those envs has, and with MIN_SEEDS_CI such seeds or more the IQM with its
+    stratified-bootstrap 95% CI (rliable; else None)."""
+    out = []
+    for algo, (names, seeds, scores) in score_matrices(runs, key).items():
         point, lo, hi = iqm_ci(scores) if len(seeds) >= MIN_SEEDS_CI else (None, None, None)
         out.append({"algo": algo, "envs": names, "seeds": seeds, "metric": key, "iqm": point,
                     "iqm_ci95": None if point is None else [lo, hi], "mean": float(scores.mean())})
@@ -233,9 +246,7 @@ def improvement(runs: list[Run], key: str = "test_success", reps: int = 2000) ->
     from rliable import library as rly
     from rliable import metrics
 
-    by: dict[str, dict[str, dict[int, float]]] = {}
-    for (env, algo), members in group(runs).items():
-        by.setdefault(algo, {})[env] = {r.seed: r.final(key) for r in members}
+    by = final_scores(runs, key)
 
     def matrix(algo: str, envs: list[str]) -> np.ndarray | None:
         seeds = sorted(set.intersection(*(set(by[algo][e]) for e in envs)))

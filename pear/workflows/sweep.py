@@ -312,15 +312,14 @@ def train_jobs(envs: Iterable[str], algos: Iterable[str], seeds: Iterable[int], 
     return jobs
 
 
-def check_jobs(jobs: Sequence[Job], overrides: dict[str, Any] | None = None) -> None:
+def check_jobs(jobs: Sequence[Job]) -> None:
     """Check the whole grid before any job runs: every env and algo exists, every job's config resolves
-    (every --set value in its range), every demo file is valid, of its env and has what the algo needs.
-    ``overrides`` are the jobs' --set values, parsed. UsageError or DataError naming the first problem."""
+    (every --set value of its spec in its range), every demo file is valid, of its env and has what the algo
+    needs. UsageError or DataError naming the first problem."""
     import pear.envs
     from pear.learn.demo_files import check_demo_file
     from pear.learn.presets import resolve
 
-    overrides = dict(overrides or {})
     checked: set[tuple[str, str, str]] = set()
     for job in jobs:
         spec = job.spec
@@ -329,7 +328,7 @@ def check_jobs(jobs: Sequence[Job], overrides: dict[str, Any] | None = None) -> 
             pear.envs.env_class(env)
         else:
             pear.envs.resolve(env)
-        values = {**overrides, **parse_sets(spec.get("sets", ())), "seed": spec["seed"]}
+        values = {**parse_sets(spec.get("sets", ())), "seed": spec["seed"]}
         if spec.get("steps") is not None:
             values["steps"] = spec["steps"]
         demos = spec.get("demos") or values.get("demos")
