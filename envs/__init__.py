@@ -1,7 +1,8 @@
 """PEAR environments, registered with Gymnasium at import under versioned ids (``pear/Maze-v0`` ...).
 
 This folder installs as ``pear.envs`` (see pyproject.toml); it is the only part of the project that
-imports ``mujoco``. Use :func:`make` with a short name or a full id.
+imports ``mujoco``. Use :func:`make` with a short name or a full id. A short name without a version is
+the env's newest version (``rope`` is ``pear/Rope-v1``); ``rope-v0`` names the older one.
 """
 
 from __future__ import annotations
@@ -32,9 +33,22 @@ _ENTRIES = [
     EnvEntry("pick", "pear/Pick-v0", "pear.envs.fetch:PickEnv"),
     EnvEntry("bin", "pear/Bin-v0", "pear.envs.fetch:BinEnv"),
     EnvEntry("hollow", "pear/Hollow-v0", "pear.envs.fetch:HollowEnv"),
-    EnvEntry("rope", "pear/Rope-v0", "pear.envs.rope:RopeEnv"),
-    EnvEntry("kitchen", "pear/Kitchen-v0", "pear.envs.kitchen:KitchenEnv"),
+    EnvEntry("rope", "pear/Rope-v1", "pear.envs.rope:AnchoredRopeEnv"),
+    EnvEntry("kitchen", "pear/Kitchen-v1", "pear.envs.kitchen:TaskKitchenEnv"),
+    # the harder versions: a free rope and a kitchen whose goal is the whole state, from perturbed starts
+    EnvEntry("rope-v0", "pear/Rope-v0", "pear.envs.rope:RopeEnv"),
+    EnvEntry("kitchen-v0", "pear/Kitchen-v0", "pear.envs.kitchen:KitchenEnv"),
 ]
+
+#: what a short name meant before its env had versions: run folders that record no env id are of these
+UNVERSIONED = {"rope": "rope-v0", "kitchen": "kitchen-v0"}
+
+
+def family(name: str) -> str:
+    """The task a short name belongs to, whatever its version (``rope-v0`` -> ``rope``): the key of values
+    that hold for every version (the paper's per-task settings, an algorithm's unsupported tasks)."""
+    base, sep, version = name.rpartition("-v")
+    return base if sep and version.isdigit() else name
 
 
 def _available(entry: EnvEntry) -> bool:

@@ -23,6 +23,7 @@ Configurations: the initial robot joint positions, FrankaKitchen-v1's start pose
 from __future__ import annotations
 
 import os
+import zlib
 import xml.etree.ElementTree as ET
 from typing import Any, ClassVar
 
@@ -32,6 +33,7 @@ from gymnasium import spaces
 
 from pear.envs.assets import robotics_assets
 from pear.envs.base import PearGoalEnv
+from pear.splits import SPLIT_SIZE
 
 N_ROBOT = 9
 BONUS_THRESH = 0.3
@@ -176,3 +178,75 @@ class KitchenEnv(PearGoalEnv):
 
     def _goal_markers(self) -> list[np.ndarray]:
         return []
+
+
+# ------------------------------------------------------------------ the authors' kitchen
+#: the 30-d entries the authors' goal keeps: bottom burner (11, 12) and microwave (22)
+TASK_DIMS = np.array([11, 12, 22])
+#: arm noise (rad) of the held-out (valid, test) starts of the authors' kitchen: the harder kitchen's
+HELDOUT_NOISE = ARM_NOISE
+_SINGLE_START_POOLS: dict[tuple, dict[str, np.ndarray]] = {}
+
+
+class TaskKitchenEnv(KitchenEnv):
+    """The authors' kitchen: the goal is task progress alone, from one start, with their c and horizon.
+
+    The goal and achieved goal are the three task joints (bottom burner qpos 11, 12; microwave qpos 22),
+    so no other dimension takes part in a subgoal or the low level's reward; c = 17, horizon 17 x 17 = 289.
+    Train starts have ``start_noise`` rad of uniform noise on the arm joints: 0, the default, is the authors'
+    one deterministic start (every train configuration is it). The valid and test starts always have
+    ±0.1 rad (the harder kitchen's), so test success measures the policy on held-out perturbed starts and
+    train success on the authors' protocol.
+    """
+
+    c: ClassVar[int] = 17
+    horizon: ClassVar[int] = 289
+
+    def __init__(self, render_mode: str | None = None, width: int = 480, height: int = 480,
+                 start_noise: float = 0.0) -> None:
+        if not 0.0 <= start_noise <= 0.5:
+            raise ValueError(f"start_noise must be in [0, 0.5] rad, got {start_noise}")
+        self.start_noise = float(start_noise)
+        super().__init__(render_mode=render_mode, width=width, height=height)
+
+    def _pool_variant(self) -> tuple:
+        return (self.start_noise,)
+
+    def _noisy_start(self, noise: float, rng: np.random.Generator) -> np.ndarray:
+        q = INIT_QPOS[:N_ROBOT].copy()
+        if noise:
+            q[:7] += rng.uniform(-noise, noise, 7)
+        return np.clip(q, self._pos_bound[:, 0], self._pos_bound[:, 1])
+
+    def _sample_config(self, rng: np.random.Generator) -> np.ndarray:
+        return self._noisy_start(self.start_noise, rng)
+
+    def config_pool(self) -> dict[str, np.ndarray]:
+        """100 train starts (all the one start when ``start_noise`` is 0) and 200 distinct held-out
+        perturbed ones, split 100 valid / 100 test (cached)."""
+        key = self._pool_variant()
+        if key not in _SINGLE_START_POOLS:
+            rng = np.random.default_rng(zlib.crc32(b"kitchen-v1:pool"))
+            train = np.stack([self._sample_config(rng) for _ in range(SPLIT_SIZE)])
+            held: dict[bytes, np.ndarray] = {}
+            while len(held) < 2 * SPLIT_SIZE:
+                q = self._noisy_start(HELDOUT_NOISE, rng)
+                held.setdefault(np.round(q, 6).tobytes(), q)
+            rows = np.stack(list(held.values()))
+            _SINGLE_START_POOLS[key] = {"train": train, "valid": rows[:SPLIT_SIZE], "test": rows[SPLIT_SIZE:]}
+        return _SINGLE_START_POOLS[key]
+
+    def _apply_config(self, config: np.ndarray) -> np.ndarray:
+        super()._apply_config(config)
+        goal = np.zeros(len(TASK_DIMS))
+        for idx, value in TASKS.values():
+            goal[np.searchsorted(TASK_DIMS, idx)] = value
+        return goal
+
+    def _achieved_goal(self) -> np.ndarray:
+        return self.data.qpos[TASK_DIMS].copy()
+
+    def task_errors(self, achieved: np.ndarray, desired: np.ndarray) -> dict[str, np.ndarray]:
+        a, d = np.asarray(achieved), np.asarray(desired)
+        return {name: np.linalg.norm(a[..., np.searchsorted(TASK_DIMS, idx)] - d[..., np.searchsorted(TASK_DIMS, idx)],
+                                     axis=-1) for name, (idx, _) in TASKS.items()}

@@ -48,13 +48,19 @@ MAX_GOAL_POKES = 40
 MIN_GOAL_DISTANCE = 0.35
 # a configuration: start rope (root x, y, yaw, 14 bends), then the seed of its goal pokes
 START_SIZE = 3 + (N_LINKS - 1)
-_GOALS: dict[bytes, np.ndarray] = {}
+_GOALS: dict[tuple[str, bytes], np.ndarray] = {}
 
 
-def _rope_xml() -> str:
+def _rope_xml(anchor: tuple[float, float, float] | None = None) -> str:
+    """The rope scene; with ``anchor`` (x, y, z) the first link is held there in the plane, pointing along +x."""
     links = []
     for i in range(N_LINKS):
-        if i == 0:
+        if i == 0 and anchor is not None:
+            # a vertical slide only: the rope rests on the table under gravity (without it, the table's
+            # contacts act along no degree of freedom and the chain jitters), but cannot slide or turn
+            joints = '<joint name="root_z" type="slide" axis="0 0 1"/>'
+            pos = " ".join(f"{v:.6g}" for v in anchor)
+        elif i == 0:
             joints = (
                 '<joint name="root_x" type="slide" axis="1 0 0" damping="0.002"/>'
                 '<joint name="root_y" type="slide" axis="0 1 0" damping="0.002"/>'
@@ -122,6 +128,15 @@ class RopeEnv(PearGoalEnv):
     n_substeps: ClassVar[int] = LOWER_STEPS + DRAG_STEPS + LIFT_STEPS + SETTLE_STEPS
     task: ClassVar[str] = "Poke the rope on the table into the goal shape."
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 4}
+    #: half-extents (x, y) of the area where pokes start
+    poke_area: ClassVar[tuple[float, float]] = (WORKSPACE, WORKSPACE)
+    #: length of a configuration's start rope (the goal pokes' seed follows it)
+    start_size: ClassVar[int] = START_SIZE
+    #: 30-d L2 distance from the start that the goal pokes continue to
+    min_goal_distance: ClassVar[float] = MIN_GOAL_DISTANCE
+    #: physics steps per mocap update while lowering and lifting, and while dragging
+    lift_chunk: ClassVar[int] = 1
+    drag_chunk: ClassVar[int] = 1
 
     def __init__(self, render_mode: str | None = None, width: int = 480, height: int = 480) -> None:
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
@@ -130,15 +145,19 @@ class RopeEnv(PearGoalEnv):
 
     # ------------------------------------------------------------------ model
     def _build_model(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
-        model = mujoco.MjModel.from_xml_string(_rope_xml())
+        model = mujoco.MjModel.from_xml_string(self._scene_xml())
         data = mujoco.MjData(model)
         self._link_ids = np.array([model.body(f"link{i}").id for i in range(N_LINKS)])
         self._pusher_geom = model.geom("pusher").id
         self._pusher_body = model.body("pusher").id
         self._pusher_mocap = model.body("pusher").mocapid[0]
-        self._root_qadr = model.joint("root_x").qposadr[0]
+        self._z_qadr = model.joint("root_z").qposadr[0]
+        self._bend_qadr = model.joint("bend1").qposadr[0]
         self._rest_z = self._settled_height(model, data)
         return model, data
+
+    def _scene_xml(self) -> str:
+        return _rope_xml()
 
     @staticmethod
     def _settled_height(model: mujoco.MjModel, data: mujoco.MjData) -> float:
@@ -158,9 +177,10 @@ class RopeEnv(PearGoalEnv):
 
         Simulated on first use and cached per process, so drawing the pool costs no simulation.
         """
-        key = np.asarray(config, dtype=np.float64).tobytes()
+        key = (type(self).__name__, np.asarray(config, dtype=np.float64).tobytes())
+        n = self.start_size
         if key not in _GOALS:
-            _GOALS[key] = self._make_goal(config[:START_SIZE], int(config[START_SIZE]))
+            _GOALS[key] = self._make_goal(config[:n], int(config[n]))
         return _GOALS[key].copy()
 
     def _make_goal(self, start: np.ndarray, seed: int) -> np.ndarray:
@@ -179,7 +199,7 @@ class RopeEnv(PearGoalEnv):
             self._run_poke(*self._random_hitting_poke(rng))
             xy = self.links_xy()
             dist = float(np.linalg.norm(xy - begin))
-            if n + 1 >= n_pokes and dist >= MIN_GOAL_DISTANCE:
+            if n + 1 >= n_pokes and dist >= self.min_goal_distance:
                 return xy.ravel()
             if dist > best_dist:
                 best, best_dist = xy, dist
@@ -201,12 +221,13 @@ class RopeEnv(PearGoalEnv):
         direction = np.array([np.cos(theta), np.sin(theta)])
         back = rng.uniform(PUSHER_RADIUS + RADIUS + 0.005, 0.05)
         side = rng.uniform(-0.005, 0.005) * np.array([-direction[1], direction[0]])
-        start = np.clip(link - back * direction + side, -WORKSPACE, WORKSPACE)
+        area = np.asarray(self.poke_area)
+        start = np.clip(link - back * direction + side, -area, area)
         return start, theta
 
     def _set_rope(self, start: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
-        a = self._root_qadr
+        a = self._z_qadr - 2  # root x, y, z, yaw
         self.data.qpos[a:a + 2] = start[:2]
         self.data.qpos[a + 2] = self._rest_z
         self.data.qpos[a + 3] = start[2]
@@ -216,18 +237,18 @@ class RopeEnv(PearGoalEnv):
 
     def _apply_config(self, config: np.ndarray) -> np.ndarray:
         goal = self._goal_for(config)
-        self._set_rope(config[:START_SIZE])
+        self._set_rope(config[:self.start_size])
         return goal
 
     # ---------------------------------------------------------------- acting
     def action_to_poke(self, action: np.ndarray) -> tuple[np.ndarray, float]:
-        """Normalised action in [-1, 1]^3 -> (start xy in the workspace, angle in [-π, π])."""
+        """Normalised action in [-1, 1]^3 -> (start xy in the poke area, angle in [-π, π])."""
         action = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        return action[:2] * WORKSPACE, float(action[2] * np.pi)
+        return action[:2] * np.asarray(self.poke_area), float(action[2] * np.pi)
 
     def poke_to_action(self, start_xy: np.ndarray, theta: float) -> np.ndarray:
-        """Inverse of action_to_poke (start clipped to the workspace, angle wrapped)."""
-        xy = np.clip(np.asarray(start_xy, dtype=np.float64) / WORKSPACE, -1.0, 1.0)
+        """Inverse of action_to_poke (start clipped to the poke area, angle wrapped)."""
+        xy = np.clip(np.asarray(start_xy, dtype=np.float64) / np.asarray(self.poke_area), -1.0, 1.0)
         return np.concatenate([xy, [np.angle(np.exp(1j * theta)) / np.pi]]).astype(np.float32)
 
     def _set_action(self, action: np.ndarray) -> None:
@@ -239,22 +260,21 @@ class RopeEnv(PearGoalEnv):
     def _run_poke(self, start: np.ndarray, theta: float) -> None:
         """Lower the pusher at start, drag it POKE_LENGTH along theta (colliding), lift it, settle."""
         end = start + POKE_LENGTH * np.array([np.cos(theta), np.sin(theta)])
-        m, d, mocap = self.model, self.data, self._pusher_mocap
-        for k in range(LOWER_STEPS):
-            z = PUSHER_UP + (PUSHER_DOWN - PUSHER_UP) * (k + 1) / LOWER_STEPS
-            d.mocap_pos[mocap] = [start[0], start[1], z]
-            mujoco.mj_step(m, d)
+        top, low = np.array([*start, PUSHER_UP]), np.array([*start, PUSHER_DOWN])
+        self._move_pusher(top, low, LOWER_STEPS, self.lift_chunk)
         self._pusher_contact(True)
-        for k in range(DRAG_STEPS):
-            xy = start + (end - start) * (k + 1) / DRAG_STEPS
-            d.mocap_pos[mocap] = [xy[0], xy[1], PUSHER_DOWN]
-            mujoco.mj_step(m, d)
+        self._move_pusher(low, np.array([*end, PUSHER_DOWN]), DRAG_STEPS, self.drag_chunk)
         self._pusher_contact(False)
-        for k in range(LIFT_STEPS):
-            z = PUSHER_DOWN + (PUSHER_UP - PUSHER_DOWN) * (k + 1) / LIFT_STEPS
-            d.mocap_pos[mocap] = [end[0], end[1], z]
-            mujoco.mj_step(m, d)
-        mujoco.mj_step(m, d, nstep=SETTLE_STEPS)
+        self._move_pusher(np.array([*end, PUSHER_DOWN]), np.array([*end, PUSHER_UP]), LIFT_STEPS, self.lift_chunk)
+        mujoco.mj_step(self.model, self.data, nstep=SETTLE_STEPS)
+
+    def _move_pusher(self, a: np.ndarray, b: np.ndarray, steps: int, chunk: int) -> None:
+        """Carry the mocap pusher from a to b over ``steps`` physics steps, in straight jumps every ``chunk``
+        steps (fewer calls into MuJoCo per poke; ``chunk`` divides ``steps``)."""
+        m, d, mocap = self.model, self.data, self._pusher_mocap
+        for k in range(chunk, steps + 1, chunk):
+            d.mocap_pos[mocap] = a + (b - a) * k / steps
+            mujoco.mj_step(m, d, nstep=chunk)
 
     def _pusher_contact(self, on: bool) -> None:
         """Switch pusher-rope collisions (the body-level bits filter the broad phase too)."""
@@ -273,7 +293,7 @@ class RopeEnv(PearGoalEnv):
 
     def bend_angles(self) -> np.ndarray:
         """The 14 hinge angles between consecutive links."""
-        a = self._root_qadr + 4
+        a = self._bend_qadr
         return self.data.qpos[a:a + N_LINKS - 1].copy()
 
     def _observation(self) -> np.ndarray:
@@ -300,3 +320,86 @@ class RopeEnv(PearGoalEnv):
         goal = self._goal.reshape(N_LINKS, 2)
         return [np.array([x, y, RADIUS]) for x, y in goal]
 
+
+
+# ---------------------------------------------------------------------- the anchored rope (the authors')
+#: the fixed first link: along +x from here, the straight rope spans x in [-0.21, 0.21]
+ANCHOR_XY = (-(N_LINKS - 1) * SPACING / 2, 0.0)
+#: half-extents of the anchored rope's poke area (the authors' 0.50 x 0.54 m)
+ANCHORED_POKE_AREA = (0.25, 0.27)
+#: bends that place a link: hinge i turns links i..14 about link i's origin, so the last hinge moves no
+#: link origin and 13 bends give the 15 positions (with the anchored first two)
+N_BENDS = N_LINKS - 2
+ANCHORED_MIN_GOAL_DISTANCE = 0.3
+#: a poke from the poke area's far corner outward, where the anchored rope (0.42 long) cannot reach
+NOOP_POKE = (np.array(ANCHORED_POKE_AREA), np.pi / 4)
+
+
+def anchored_chain_xy(bends: np.ndarray) -> np.ndarray:
+    """Link positions (..., N_LINKS, 2) of the anchored rope from its first N_BENDS bends (...,
+    N_BENDS): the env's own chain kinematics, vectorised over leading axes."""
+    bends = np.asarray(bends, dtype=np.float64)
+    lead = bends.shape[:-1]
+    headings = np.concatenate([np.zeros((*lead, 1)), np.cumsum(bends, axis=-1)], axis=-1)
+    steps = SPACING * np.stack([np.cos(headings), np.sin(headings)], axis=-1)
+    origin = np.broadcast_to(np.asarray(ANCHOR_XY), (*lead, 1, 2))
+    return np.concatenate([origin, origin + np.cumsum(steps, axis=-2)], axis=-2)
+
+
+class AnchoredRopeEnv(RopeEnv):
+    """The authors' rope: the first link is fixed to the table, so the rope bends but never slides or turns.
+
+    Pokes start in the authors' 0.50 x 0.54 m area; starts are smooth random bends and goals come from
+    random rope-hitting pokes on the anchored rope, as for the free rope. The high level's subgoals live in
+    ``subgoal_space``: 13 bends within the hinges' limits, decoded by the chain's kinematics
+    (:meth:`subgoal_to_goal`), so every subgoal is a shape the rope can take. ``noop_action`` is a poke
+    that cannot touch the rope (the authors' low level pokes off the rope near its subgoal).
+    """
+
+    task: ClassVar[str] = "Poke the anchored rope on the table into the goal shape."
+    poke_area: ClassVar[tuple[float, float]] = ANCHORED_POKE_AREA
+    start_size: ClassVar[int] = N_LINKS - 1
+    min_goal_distance: ClassVar[float] = ANCHORED_MIN_GOAL_DISTANCE
+    # the pusher does not collide while it is lowered and lifted: one jump each; a 1.6 mm jump per 2 steps
+    # while it drags (the free rope's 0.8 mm per step costs twice the calls for the same poke)
+    lift_chunk: ClassVar[int] = LOWER_STEPS
+    drag_chunk: ClassVar[int] = 2
+    #: the high level's action: bends 1..13 as fractions of the hinge limit
+    subgoal_space = spaces.Box(-1.0, 1.0, shape=(N_BENDS,), dtype=np.float32)
+
+    def _scene_xml(self) -> str:
+        return _rope_xml((*ANCHOR_XY, RADIUS))
+
+    def _sample_config(self, rng: np.random.Generator) -> np.ndarray:
+        return np.concatenate([self._random_bends(rng), [rng.integers(2**31)]])
+
+    @staticmethod
+    def _random_bends(rng: np.random.Generator) -> np.ndarray:
+        """Smooth random bends (a random walk within 0.8 of the limit), as the free rope's start."""
+        return np.clip(np.cumsum(rng.normal(0.0, 0.05, N_LINKS - 1)) + rng.uniform(-0.1, 0.1), -0.14, 0.14)
+
+    def _set_rope(self, start: np.ndarray) -> None:
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[self._z_qadr] = self._rest_z
+        self.data.qpos[self._bend_qadr:self._bend_qadr + N_LINKS - 1] = start
+        self.data.mocap_pos[self._pusher_mocap] = [0.0, 0.0, PUSHER_UP]
+        mujoco.mj_forward(self.model, self.data)
+
+    def noop_action(self) -> np.ndarray:
+        """A poke that leaves the rope alone (outward from the poke area's far corner)."""
+        return self.poke_to_action(*NOOP_POKE)
+
+    def subgoal_to_goal(self, u: np.ndarray) -> np.ndarray:
+        """High-level actions (..., 13) in [-1, 1] -> rope shapes (..., 30): bends u * BEND_LIMIT."""
+        bends = np.clip(np.asarray(u, dtype=np.float64), -1.0, 1.0) * BEND_LIMIT
+        xy = anchored_chain_xy(bends)
+        return xy.reshape(*xy.shape[:-2], 2 * N_LINKS)
+
+    def goal_to_subgoal(self, goal: np.ndarray) -> np.ndarray:
+        """Rope shapes (..., 30) -> the high-level actions (..., 13) that name them: the turn between
+        consecutive links' directions, clipped to the hinge limit (exact for shapes the rope takes)."""
+        xy = np.asarray(goal, dtype=np.float64).reshape(*np.shape(goal)[:-1], N_LINKS, 2)
+        d = np.diff(xy, axis=-2)
+        headings = np.arctan2(d[..., 1], d[..., 0])
+        bends = np.angle(np.exp(1j * np.diff(headings[..., :N_BENDS + 1], axis=-1)))
+        return np.clip(bends / BEND_LIMIT, -1.0, 1.0).astype(np.float32)

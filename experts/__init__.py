@@ -22,21 +22,28 @@ class Expert(Protocol):
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray: ...
 
 
-_EXPERTS = {
-    "maze": "pear.experts.maze:RRTExpert",
-    "pick": "pear.experts.fetch:PickExpert",
-    "bin": "pear.experts.fetch:BinExpert",
-    "hollow": "pear.experts.fetch:HollowExpert",
-    "rope": "pear.experts.rope:RopePoker",
-    "kitchen": "pear.experts.kitchen:KitchenExpert",
+#: env short name -> (expert class, its settings there)
+_EXPERTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "maze": ("pear.experts.maze:RRTExpert", {}),
+    "pick": ("pear.experts.fetch:PickExpert", {}),
+    "bin": ("pear.experts.fetch:BinExpert", {}),
+    "hollow": ("pear.experts.fetch:HollowExpert", {}),
+    "rope": ("pear.experts.rope:RopePoker", {}),
+    "rope-v0": ("pear.experts.rope:RopePoker", {}),
+    # the authors' kitchen: twice as fast in free space and a shorter hook, so both tasks end by about half
+    # of its 289 steps (their human demos: 38%)
+    "kitchen": ("pear.experts.kitchen:KitchenExpert", {"pace": 2.0, "hook_steps": 8}),
+    "kitchen-v0": ("pear.experts.kitchen:KitchenExpert", {}),
 }
 
 
 def make_expert(env_name: str, **kwargs: Any) -> Expert:
-    """The scripted expert of an environment (short name)."""
+    """The scripted expert of an environment (short name), with its settings there (``kwargs`` override)."""
     if env_name not in _EXPERTS:
         raise UsageError(f"no expert for env {env_name!r}; experts exist for: {', '.join(_EXPERTS)}")
-    module, cls = _EXPERTS[env_name].split(":")
+    target, settings = _EXPERTS[env_name]
+    kwargs = {**settings, **kwargs}
+    module, cls = target.split(":")
     try:
         mod = importlib.import_module(module)
     except ModuleNotFoundError as exc:

@@ -38,6 +38,8 @@ FIN_GRIP = -0.02  # m from the knob axis along the fin (below it) where the fing
 KNOB_PLAY = 1.0  # rad the hand leads the fin by (the fin's play between the open fingers)
 OPEN = 0.04  # finger opening (each side) when approaching
 AROUND_BAR = 0.035  # finger opening around the 2 cm bar while hooking
+#: phases in free space, which ``pace`` speeds up
+TRANSIT = frozenset({"door_approach", "knob_approach", "door_unhook", "knob_retreat"})
 LIMIT_MARGIN = 0.05  # rad: a joint this close to its limit is not driven further into it
 
 
@@ -72,8 +74,15 @@ def _gripper_frame(up: np.ndarray, approach: np.ndarray) -> np.ndarray:
 class KitchenExpert:
     """Phase machine over a Jacobian pose controller (see the module docstring)."""
 
-    def __init__(self, pos_gain: float = 6.0, rot_gain: float = 4.0, damping: float = 0.05) -> None:
-        self.pos_gain, self.rot_gain, self.damping = pos_gain, rot_gain, damping
+    def __init__(self, pos_gain: float = 6.0, rot_gain: float = 4.0, damping: float = 0.05, pace: float = 1.0,
+                 hook_steps: int = 14) -> None:
+        """``pace``: how many times faster the hand moves and turns in free space (the approaches, unhooking,
+        the retreat; their step budgets shrink with it); ``hook_steps``: the step budget for turning the
+        hand behind the handle bar (the turn always runs to it)."""
+        if not pace > 0 or hook_steps < 1:
+            raise ValueError(f"pace must be > 0 and hook_steps >= 1, got {pace}, {hook_steps}")
+        self.pos_gain, self.rot_gain, self.damping, self.pace = pos_gain, rot_gain, damping, pace
+        self.hook_steps = hook_steps
         self._env: Any = None
 
     # ------------------------------------------------------------------ API
@@ -97,6 +106,14 @@ class KitchenExpert:
         self._phase, self._steps = phase, 0
         self._start = self._grasp_point()
         self._delta: np.ndarray | None = None  # the phase's turn, fixed on first use
+
+    def _over(self, steps: int) -> bool:
+        """Whether the phase has used its step budget (``steps`` at pace 1)."""
+        return self._steps > steps / self._pace()
+
+    def _pace(self) -> float:
+        """The current phase's speed-up: ``pace`` in free space, 1 near the handles (precision there)."""
+        return self.pace if self._phase in TRANSIT else 1.0
 
     def _grasp_point(self) -> tuple[np.ndarray, np.ndarray]:
         pos, rot = self._env.site_pose("end_effector")
@@ -124,6 +141,7 @@ class KitchenExpert:
         """A pose part of the way from the phase's start pose to (pos, rot), advancing at `speed` m/s
         and `turn` rad/s, and whether it has got there."""
         p0, r0 = self._start
+        speed, turn = speed * self._pace(), turn * self._pace()
         if self._delta is None:
             self._delta = self._turn_between(r0, rot)
         angle = np.linalg.norm(self._delta)
@@ -145,27 +163,27 @@ class KitchenExpert:
         pos, rot = self._door_front()
         pre = pos - PRE_GRASP * rot[:, 2]
         target, done = self._toward(pre, rot)
-        if (done and self._reached(pre, rot, 0.015)) or self._steps > 40:
+        if (done and self._reached(pre, rot, 0.015)) or self._over(40):
             self._next("door_reach")
         return target, OPEN
 
     def _door_reach(self):
         pos, rot = self._door_front()
         target, done = self._toward(pos, rot, speed=0.2)
-        if (done and self._reached(pos, rot, 0.008)) or self._steps > 20:
+        if (done and self._reached(pos, rot, 0.008)) or self._over(20):
             self._next("door_hook")
         return target, AROUND_BAR
 
     def _door_hook(self):
         pos, rot = self._door_front(HOOK_TURN)
         target, done = self._toward(pos, rot)
-        if (done and self._reached(pos, rot, 0.015, 0.15)) or self._steps > 14:
+        if (done and self._reached(pos, rot, 0.015, 0.15)) or self._steps > self.hook_steps:
             self._next("door_pull")
         return target, AROUND_BAR
 
     def _door_pull(self):
         angle = self._env.joint_value("microwave")
-        if angle <= DOOR_DONE or self._steps > 60:
+        if angle <= DOOR_DONE or self._over(60):
             self._next("door_unhook")
             return None, AROUND_BAR
         anchor, axis = self._env.joint_frame("microwave")
@@ -182,7 +200,7 @@ class KitchenExpert:
         pos, rot = self._door_front(HOOK_TURN)
         out = pos - PRE_GRASP * rot[:, 2]
         target, done = self._toward(out, rot)
-        if (done and self._reached(out, rot, 0.03, 0.3)) or self._steps > 14:
+        if (done and self._reached(out, rot, 0.03, 0.3)) or self._over(14):
             self._next("knob_approach")
         return target, OPEN
 
@@ -204,21 +222,21 @@ class KitchenExpert:
         pos, rot = self._knob_front()
         pre = pos - PRE_GRASP * rot[:, 2]
         target, done = self._toward(pre, rot)
-        if (done and self._reached(pre, rot, 0.015)) or self._steps > 40:
+        if (done and self._reached(pre, rot, 0.015)) or self._over(40):
             self._next("knob_reach")
         return target, OPEN
 
     def _knob_reach(self):
         pos, rot = self._knob_front()
         target, done = self._toward(pos, rot, speed=0.2)
-        if (done and self._reached(pos, rot, 0.006)) or self._steps > 20:
+        if (done and self._reached(pos, rot, 0.006)) or self._over(20):
             self._next("knob_twist")
         return target, OPEN
 
 
     def _knob_twist(self):
         angle = self._env.joint_value("knob_Joint_2")
-        if angle <= KNOB_DONE or self._steps > 40:
+        if angle <= KNOB_DONE or self._over(40):
             self._next("knob_retreat")
             return None, OPEN
         anchor, axis = self._env.joint_frame("knob_Joint_2")
@@ -230,7 +248,7 @@ class KitchenExpert:
 
     def _knob_retreat(self):
         pos, rot = self._start
-        if self._steps > 12:
+        if self._over(12):
             self._next("done")
         return (pos - 0.1 * rot[:, 2], rot), OPEN
 
@@ -248,8 +266,9 @@ class KitchenExpert:
         jacp = jacp - np.cross(lever, jacr.T).T
         jac = np.vstack([jacp[:, :7], jacr[:, :7]])
         v = np.concatenate([self.pos_gain * (pos - p), self.rot_gain * _rotvec(rot @ r.T)])
-        v[:3] *= min(1.0, 0.6 / max(np.linalg.norm(v[:3]), 1e-9))  # at most 0.6 m/s
-        v[3:] *= min(1.0, 2.0 / max(np.linalg.norm(v[3:]), 1e-9))  # at most 2 rad/s
+        top, spin = 0.6 * self._pace(), 2.0 * self._pace()  # at most 0.6 m/s and 2 rad/s at pace 1
+        v[:3] *= min(1.0, top / max(np.linalg.norm(v[:3]), 1e-9))
+        v[3:] *= min(1.0, spin / max(np.linalg.norm(v[3:]), 1e-9))
         q = env.robot_qpos()[:7]
         # damped least squares; joints at a limit that the solution would push further are frozen
         free = np.ones(7, dtype=bool)

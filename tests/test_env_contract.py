@@ -1,6 +1,7 @@
 """The goal-environment contract, run over every registered environment."""
 
 import pickle
+import re
 
 import gymnasium as gym
 import numpy as np
@@ -32,7 +33,9 @@ def rollout(env, seed, n, options=None):
 
 
 def test_registered_with_versioned_id(env):
-    assert env.spec.id in gym.registry and env.spec.id.startswith("pear/") and env.spec.id.endswith("-v0")
+    assert env.spec.id in gym.registry and re.fullmatch(r"pear/[A-Za-z]+-v\d+", env.spec.id)
+    names = [e.name for e in pear.envs.REGISTRY.values() if e.env_id == env.spec.id]
+    assert len(names) == 1 and pear.envs.make(env.spec.id).spec.id == env.spec.id
 
 
 def test_gymnasium_check_env(env):
@@ -65,11 +68,14 @@ def test_explicit_configuration_is_reproducible(env):
     np.testing.assert_array_equal(a[0], b[0])
 
 
-def test_pool_has_300_distinct_configurations_split_disjoint(env):
+def test_pool_has_300_configurations_split_disjoint(env):
+    """300 distinct configurations, except that a single-start env (the authors' kitchen) repeats its one
+    train start; held-out ones are always distinct and never a train one."""
     pool = env.config_pool()
     assert {k: v.shape[0] for k, v in pool.items()} == {"train": 100, "valid": 100, "test": 100}
-    keys = [np.round(c, 6).tobytes() for split in ("train", "valid", "test") for c in pool[split]]
-    assert len(set(keys)) == 300
+    keys = {s: [np.round(c, 6).tobytes() for c in pool[s]] for s in ("train", "valid", "test")}
+    assert len(set(keys["valid"] + keys["test"])) == 200 and not set(keys["train"]) & set(keys["valid"] + keys["test"])
+    assert len(set(keys["train"])) in ((1, 100) if getattr(env, "start_noise", None) == 0.0 else (100,))
     # the split is a fixed function of the env: a new instance draws the same pool
     fresh = type(env)()
     np.testing.assert_array_equal(fresh.config_pool()["test"], pool["test"])

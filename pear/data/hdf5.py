@@ -470,7 +470,7 @@ def env_shapes(env_args: dict[str, Any]) -> tuple[dict[str, tuple[int, ...]] | N
     except ImportError:
         return None, "pear.envs cannot be imported here: shapes are not checked against the env"
 
-    name = env_args.get("env_name") or env_args.get("env_id") or ""
+    name = env_args.get("env_id") or env_args.get("env_name") or ""
     if not isinstance(name, str) or not name or ":" in name:
         return None, "the file names no installed environment: shapes are not checked against one"
     try:

@@ -82,7 +82,7 @@ def env_facts(env_args: dict[str, Any]) -> tuple[float, str]:
     """(control rate in Hz, task sentence) of the environment a demo file was collected on."""
     import pear.envs
 
-    name = env_args.get("env_name") or env_args.get("env_id")
+    name = env_args.get("env_id") or env_args.get("env_name")
     if not name:
         raise DataError("the demo file does not name its environment (env_args has no env_name)")
     env = pear.envs.make(name, **env_args.get("env_kwargs", {}))

@@ -53,7 +53,7 @@ def export_minari(src: str | os.PathLike, out: str | os.PathLike, *, dataset_id:
     if not demos:
         raise DataError(f"{src} holds no committed demos")
     env_args = read_env_args(src)
-    entry = pear.envs.resolve(env_args.get("env_name") or env_args.get("env_id", ""))
+    entry = pear.envs.resolve(env_args.get("env_id") or env_args.get("env_name", ""))
     dataset_id = dataset_id or default_dataset_id(entry.name)
     check_dataset_id(dataset_id, "minari")
     target = out / dataset_id

@@ -44,10 +44,18 @@ class EnvSpec:
     goal_high: np.ndarray
     #: the env's ``reflect(obs, goals, action, flip)`` (mirrored training rows, ``augment=reflect``), if any
     reflect: Callable | None = None
+    #: the env's own subgoal space, if it has one and the run uses it: the high level's action size and the
+    #: maps between its actions in [-1, 1] and goals (``subgoal_to_goal``, ``goal_to_subgoal``)
+    subgoal_dim: int = 0
+    decode: Callable[[np.ndarray], np.ndarray] | None = None
+    encode: Callable[[np.ndarray], np.ndarray] | None = None
+    #: the env's no-op action (``noop_within``), if it has one
+    noop: np.ndarray | None = None
 
     @classmethod
-    def from_env(cls, env: Any, demos: Sequence[DemoArrays], c: int = 0) -> "EnvSpec":
-        """Subgoal bounds: the env's ``goal_space`` if it has one, else the demos' achieved goals +10%."""
+    def from_env(cls, env: Any, demos: Sequence[DemoArrays], c: int = 0, subgoal_space: str = "env") -> "EnvSpec":
+        """Subgoal bounds: the env's ``goal_space`` if it has one, else the demos' achieved goals +10%; with
+        ``subgoal_space="env"``, the env's ``subgoal_space`` and its maps where it has them."""
         space = env.observation_space
         goal_dim = space["desired_goal"].shape[0]
         if getattr(env, "goal_space", None) is not None:
@@ -60,8 +68,17 @@ class EnvSpec:
         else:
             low, high = np.full(goal_dim, -1.0), np.full(goal_dim, 1.0)
         reward = lambda ag, g: np.asarray(env.compute_reward(ag, g, None), np.float32)
+        own = getattr(env, "subgoal_space", None) if subgoal_space == "env" else None
+        noop = np.asarray(env.noop_action(), np.float32) if hasattr(env, "noop_action") else None
         return cls(space["observation"].shape[0], goal_dim, env.action_space.shape[0], c or int(env.c),
-                   int(env.horizon), reward, env.goal_distance, low, high, getattr(env, "reflect", None))
+                   int(env.horizon), reward, env.goal_distance, low, high, getattr(env, "reflect", None),
+                   own.shape[0] if own is not None else 0, env.subgoal_to_goal if own is not None else None,
+                   env.goal_to_subgoal if own is not None else None, noop)
+
+    @property
+    def high_act_dim(self) -> int:
+        """The size of the high level's action: the env's subgoal space's, else the goal's."""
+        return self.subgoal_dim or self.goal_dim
 
 
 def level_sac(cfg: TrainConfig) -> SACConfig:
@@ -349,8 +366,12 @@ class HierarchicalAgent(_AgentBase):
             raise UsageError(f"subgoal_test must be a probability, got {cfg.structure.subgoal_test}")
         if cfg.structure.subgoal_range < 0 or not np.isfinite(cfg.structure.subgoal_range):
             raise UsageError(f"subgoal_range must be >= 0 (0 = absolute subgoals), got {cfg.structure.subgoal_range}")
+        if spec.decode is not None and cfg.structure.subgoal_range:
+            raise UsageError("subgoal_range needs subgoals in the goal box: add --set subgoal_space=box")
+        if cfg.structure.noop_within and spec.noop is None:
+            raise UsageError(f"noop_within needs an env with a no-op action ({cfg.env} has none); set it to 0")
         high_sac = dataclasses.replace(sac, q_low=-float(spec.c)) if cfg.structure.high_q_low == "c" else sac
-        self.high = Level(spec.obs_dim, g, g, high_sac, cfg, max(cfg.replay.buffer_size // spec.c, spec.horizon + 1),
+        self.high = Level(spec.obs_dim, g, spec.high_act_dim, high_sac, cfg, max(cfg.replay.buffer_size // spec.c, spec.horizon + 1),
                           spec.reward_fn, margin=cfg.margin.on and cfg.margin.level == "high",
                           il=cfg.imitation.term_high or cfg.imitation.term,
                           psi=cfg.imitation.psi_high or cfg.imitation.psi, device=device)
@@ -363,7 +384,7 @@ class HierarchicalAgent(_AgentBase):
         self.dg: SubgoalData | None = None
         self._demo_rows: tuple[torch.Tensor, torch.Tensor] | None = None
         self.subgoal = np.zeros(g)
-        self.subgoal_unit = np.zeros(g, np.float32)
+        self.subgoal_unit = np.zeros(spec.high_act_dim, np.float32)
         self.t = 0
         self.testing = False  # HAC: the current subgoal is tested (the low level acts without exploration)
         self.history: list[tuple[np.ndarray, np.ndarray]] = []  # (subgoal, reached) of this episode
@@ -373,9 +394,12 @@ class HierarchicalAgent(_AgentBase):
 
     # ---------------------------------------------------------------- subgoal space
     def to_goal(self, u: np.ndarray, ag: np.ndarray | None = None) -> np.ndarray:
-        """The subgoal a high-level action u in [-1, 1]^g names: a point of the goal box, or with
-        ``subgoal_range`` r the achieved goal ``ag`` where it is proposed plus r * u (clipped to the box)."""
+        """The subgoal a high-level action u in [-1, 1]^k names: the env's decoding of its subgoal space where
+        the run uses one, else a point of the goal box, or with ``subgoal_range`` r the achieved goal ``ag``
+        where it is proposed plus r * u (clipped to the box)."""
         low, high, r = self.spec.goal_low, self.spec.goal_high, self.cfg.structure.subgoal_range
+        if self.spec.decode is not None:
+            return self.spec.decode(u)
         if r:
             return np.clip(np.asarray(ag) + r * np.asarray(u), low, high)
         return low + (np.asarray(u) + 1.0) * 0.5 * (high - low)
@@ -383,6 +407,8 @@ class HierarchicalAgent(_AgentBase):
     def to_unit(self, g: np.ndarray, ag: np.ndarray | None = None) -> np.ndarray:
         """The high-level action that names subgoal g (proposed at achieved goal ``ag``), clipped to [-1, 1]."""
         low, high, r = self.spec.goal_low, self.spec.goal_high, self.cfg.structure.subgoal_range
+        if self.spec.encode is not None:
+            return np.asarray(self.spec.encode(g), np.float32)
         u = (np.asarray(g) - np.asarray(ag)) / r if r else 2.0 * (np.asarray(g) - low) / (high - low) - 1.0
         return np.clip(u, -1.0, 1.0).astype(np.float32)
 
@@ -398,12 +424,15 @@ class HierarchicalAgent(_AgentBase):
         explore = not deterministic and self.cfg.structure.random_eps > 0
         if self.t % self.spec.c == 0:
             if explore and self.rng.random() < self.cfg.structure.random_eps:
-                u = self.rng.uniform(-1, 1, self.spec.goal_dim).astype(np.float32)
+                u = self.rng.uniform(-1, 1, self.spec.high_act_dim).astype(np.float32)
             else:
                 u = self.high.act(obs["observation"], obs["desired_goal"], deterministic)
             self.subgoal_unit, self.subgoal = u, self.to_goal(u, obs["achieved_goal"])
             self.testing = (not deterministic and self.cfg.structure.subgoal_test > 0
                             and self.rng.random() < self.cfg.structure.subgoal_test)
+        within = self.cfg.structure.noop_within
+        if within and self.spec.distance_fn(obs["achieved_goal"], self.subgoal) < within:
+            return self.spec.noop.copy()  # the authors' guard: leave a reached subgoal alone
         if self.testing:
             return self.low.act(obs["observation"], self.subgoal, True)
         if explore and self.rng.random() < self.cfg.structure.random_eps:

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-
+from pear.envs import family
 @dataclass(frozen=True)
 class Algo:
     """An algorithm: what it is in one line, its field values, and the envs it cannot run on."""
@@ -73,4 +73,4 @@ class AlgoInfo:
 
 def algo_table(envs: list[str]) -> list[AlgoInfo]:
     """Each algorithm with its summary and the envs of ``envs`` it runs on (`pear algos`, the CLI's help)."""
-    return [AlgoInfo(name, a.summary, [e for e in envs if e not in a.not_on]) for name, a in ALGOS.items()]
+    return [AlgoInfo(name, a.summary, [e for e in envs if family(e) not in a.not_on]) for name, a in ALGOS.items()]

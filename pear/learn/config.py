@@ -44,6 +44,11 @@ class StructureConfig:
                           "needs il=none")
     subgoal_range: float = _f(0.0, "high-level action: 0 = a point of the goal box (paper); r > 0 = an offset of at "
                               "most r (m) per axis from the achieved goal (HIRO's relative subgoals)", ge=0)
+    subgoal_space: str = _f("env", "where the high level's subgoals live: env = the env's own subgoal space where it "
+                            "has one (the anchored rope: bend angles), else the goal box; box = always the goal box",
+                            choices=("env", "box"))
+    noop_within: float = _f(0.0, "the low level acts the env's no-op (the rope: a poke off the rope) while within "
+                            "this goal distance of its subgoal; 0 = off", ge=0)
     random_eps: float = _f(0.0, "probability of a uniformly random action or subgoal in training episodes", ge=0,
                           le=1)
     miss_penalty: float = _f(0.0, "extra high-level reward subtracted when the low level misses its subgoal "

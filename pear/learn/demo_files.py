@@ -25,13 +25,24 @@ def demo_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
         return {}
     from pear.data.hdf5 import read_env_args
     args = read_env_args(cfg.demos)
-    name = args.get("env_name")
-    if name and pear.envs.resolve(cfg.env).name != name:
-        raise UsageError(f"{cfg.demos} holds demos of env {name!r}, not {cfg.env!r}")
+    check_env_version(str(cfg.demos), args, cfg.env)
     kwargs = args.get("env_kwargs") or {}
     if not isinstance(kwargs, dict):
         raise DataError(f"{cfg.demos}: env_kwargs is {kwargs!r}, not a set of options")
     return dict(kwargs)
+
+
+def check_env_version(path: str, env_args: dict[str, Any], env: str) -> None:
+    """UsageError, one line, unless a demo file's ``env_args`` name ``env``'s id (a file of another version
+    of the task is refused: its states and goals mean something else)."""
+    entry = pear.envs.resolve(env)
+    env_id, name = env_args.get("env_id"), env_args.get("env_name")
+    if env_id and env_id != entry.env_id:
+        others = [e.name for e in pear.envs.REGISTRY.values() if e.env_id == env_id]
+        hint = f"; train with --env {others[0]}, or collect demos of {entry.env_id}" if others else ""
+        raise UsageError(f"{path} holds demos of {env_id}, but env {env} is {entry.env_id}{hint}")
+    if not env_id and name and entry.name != name:
+        raise UsageError(f"{path} holds demos of env {name!r}, not {env!r}")
 
 
 def check_demo_file(cfg: TrainConfig) -> None:

@@ -12,13 +12,14 @@ from typing import Any
 
 import torch
 
+from pear.envs import family
 from pear.errors import UsageError
 from pear.learn.algos import ALGOS
 from pear.learn.config import TrainConfig, coerce, flatten
 from pear.learn.device import bf16_native
 
 
-#: the paper's per-environment values (SPEC §4): env steps, psi, p, Q_thresh
+#: the paper's per-task values (SPEC §4): env steps, psi, p, Q_thresh (every version of a task takes them)
 PAPER_ENV: dict[str, dict[str, Any]] = {
     "maze": {"steps": 473_000, "psi": 0.001, "repopulate_every": 11_000, "q_thresh": 10.0},
     "pick": {"steps": 110_000, "psi": 0.005, "repopulate_every": 2_500, "q_thresh": 0.0},
@@ -40,15 +41,20 @@ PRESETS: dict[str, dict[str, Any]] = {
             "q_normalize": True, "updates_per_episode": 20, "bf16": "auto", "actor_avg": 0.001, "psi": 0.05},
 }
 
-#: the cpu preset per environment, over the paper's p and Q_thresh (it sets its own steps and psi)
+#: the cpu preset per environment (each version its own), over the paper's p and Q_thresh (it sets its own
+#: steps and psi)
 CPU_ENV: dict[str, dict[str, Any]] = {
     "pick": {"steps": 50_000, "eval_every": 5_000},
     "maze": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10, "psi": 0.01,
              "relabel_normalize": False, "q_thresh": -13.0, "rl_scale": 0.1, "bf16": False, "augment": "dihedral"},
     "bin": {"steps": 100_000, "eval_every": 10_000},
     "hollow": {"steps": 100_000, "eval_every": 10_000},
-    "rope": {"steps": 40_000, "eval_every": 4_000, "repopulate_every": 10_000},
-    "kitchen": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10},
+    # the anchored rope: the authors' no-op poke within 0.1 of the subgoal
+    "rope": {"steps": 40_000, "eval_every": 4_000, "repopulate_every": 10_000, "noop_within": 0.1},
+    # the authors' kitchen trains from one start: one train episode tells a deterministic policy's success there
+    "kitchen": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 1},
+    "rope-v0": {"steps": 40_000, "eval_every": 4_000, "repopulate_every": 10_000},
+    "kitchen-v0": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10},
 }
 
 _FETCH_GAIL = {"norm_inputs": "demos", "gan_beta1": 0.5, "expert_fraction": 0.5, "rl_scale": 0.3}
@@ -64,7 +70,7 @@ def preset_values(preset: str, env: str, il: str, builds_once: bool) -> dict[str
     ``paper``; only p and Q_thresh for ``cpu``, which then adds CPU_ENV and CPU_ENV_IL). An algorithm that
     builds D_g once (``builds_once``) keeps p = 0."""
     values = dict(PRESETS[preset])
-    paper = dict(PAPER_ENV.get(env, {}))
+    paper = dict(PAPER_ENV.get(family(env), {}))
     if preset == "cpu":
         paper = {k: v for k, v in paper.items() if k in ("repopulate_every", "q_thresh")}
     if builds_once:
@@ -84,7 +90,7 @@ def resolve(algo: str, env: str, preset: str = "cpu", overrides: dict[str, Any] 
         raise UsageError(f"unknown algo {algo!r}; choose one of: {', '.join(ALGOS)}")
     if preset not in PRESETS:
         raise UsageError(f"unknown preset {preset!r}; choose one of: {', '.join(PRESETS)}")
-    if env in ALGOS[algo].not_on:
+    if family(env) in ALGOS[algo].not_on:
         raise UsageError(f"{algo} does not run on {env}: {ALGOS[algo].why_not}")
     overrides = flatten(overrides or {})
     algo_values = ALGOS[algo].values

@@ -65,10 +65,25 @@ def read_config(run: str | os.PathLike):
     raw = read_json(path)
     if not isinstance(raw, dict):
         raise DataError(f"{path}: not a config (a JSON object of fields)")
+    if isinstance(raw.get("env"), str):
+        raw["env"] = recorded_env(run, raw["env"])
     try:
         return TrainConfig.from_dict(raw)
     except UsageError as exc:
         raise DataError(f"{path}: {exc}") from None
+
+
+def recorded_env(run: str | os.PathLike, env: str) -> str:
+    """The env a run folder trained on: its config's ``env``, except where its env.json records no env id:
+    such a run was made before its env had versions, and a short name that has since moved to a newer
+    version (``pear.envs.UNVERSIONED``) means the older one there."""
+    from pear.envs import UNVERSIONED
+
+    if env not in UNVERSIONED:
+        return env
+    path = Path(run) / ENV_FILE
+    recorded = read_json(path) if path.is_file() else {}
+    return env if isinstance(recorded, dict) and recorded.get("env_id") else UNVERSIONED[env]
 
 
 def write_metrics(path: Path, rows: Sequence[dict]) -> None:

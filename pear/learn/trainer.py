@@ -105,7 +105,7 @@ class Trainer:
             raise UsageError(f"train_configs=fresh needs an env that draws fresh configurations; {cfg.env} does not")
         self.demos = list(demos) if demos is not None else load_demos(cfg)
         check_demo_shapes(self.env, self.demos, cfg)
-        self.spec = EnvSpec.from_env(self.env, self.demos, cfg.structure.c)
+        self.spec = EnvSpec.from_env(self.env, self.demos, cfg.structure.c, cfg.structure.subgoal_space)
         if cfg.replay.buffer_size < self.spec.horizon + 1:
             raise UsageError(f"buffer_size {cfg.replay.buffer_size} cannot hold one episode of {cfg.env}: it must "
                              f"be at least {self.spec.horizon + 1}")
@@ -267,6 +267,8 @@ class Trainer:
         remove_stale_in(self.out / SNAPSHOTS)
         atomic_write_text(self.out / CONFIG, cfg.to_json())
         env_file = {"env": cfg.env, "env_kwargs": self.env_kwargs}
+        if ":" not in cfg.env:  # the version: a later short name may mean another (run_folder.recorded_env)
+            env_file["env_id"] = pear.envs.resolve(cfg.env).env_id
         atomic_write_text(self.out / ENV_FILE, json.dumps(env_file, sort_keys=True))
         if cfg.demos and Path(cfg.demos).is_file():
             from pear.data.hdf5 import describe

@@ -114,7 +114,7 @@ def bench_relabel(env: str, demos_path: str, algo: str = "pear-irl", preset: str
     torch.manual_seed(0)
     env_ = pear.envs.make(cfg.env, **demo_env_kwargs(cfg))
     check_demo_shapes(env_, demos, cfg)
-    spec = EnvSpec.from_env(env_, demos, cfg.structure.c)
+    spec = EnvSpec.from_env(env_, demos, cfg.structure.c, cfg.structure.subgoal_space)
     agent = HierarchicalAgent(cfg, spec, demos, np.random.default_rng(0))
     modes = ("lockstep", "per_demo", "per_candidate")
     times: dict[str, list[float]] = {m: [] for m in modes}

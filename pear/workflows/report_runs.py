@@ -19,7 +19,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from pear.errors import DataError, UsageError
-from pear.learn.run_folder import CONFIG, DEMOS_FILE, ENV_FILE, METRICS, PROVENANCE, read_json
+from pear.learn.run_folder import CONFIG, DEMOS_FILE, ENV_FILE, METRICS, PROVENANCE, read_json, recorded_env
 
 
 @dataclass
@@ -90,7 +90,7 @@ def load_run(path: str | Path) -> Run:
             raise DataError(f"{path / PROVENANCE}: not a provenance record (a JSON object with a starts list)")
         prov = [s for s in starts["starts"] if isinstance(s, dict)]
     label = algo_label(cfg, cfg_file, demo_diffs(path))
-    return Run(path, env_label(path, str(cfg.get("env"))), label, seed, rows, prov)
+    return Run(path, env_label(path, recorded_env(path, str(cfg.get("env")))), label, seed, rows, prov)
 
 
 #: the numbers of a metrics row a report reads: (key, lowest, highest, may be null)
@@ -232,15 +232,18 @@ def value_key(value: str) -> tuple[int, float, str]:
 
 
 def paper_order(name: str) -> tuple[int, str, tuple]:
-    """Sort key of an env or algorithm label: the paper's order (maze, pick, bin, hollow, rope, kitchen;
+    """Sort key of an env or algorithm label: the paper's order (maze, pick, bin, hollow, rope, kitchen, each
+    version of a task beside it;
     PEAR-IRL, PEAR-BC, then the baselines), then by the changed fields, their values in numeric order where
     they are numbers (q_thresh=-14 before -5)."""
+    from pear.envs import family
     from pear.learn.algos import ALGOS
 
     order = [*PAPER_SUCCESS, *ALGOS]
     base, *diffs = name.split("+")
     fields = tuple((k, value_key(v)) for k, _, v in (d.partition("=") for d in diffs))
-    return (order.index(base) if base in order else len(order), base, fields)
+    task = family(base)  # every version of a task beside it, the newest first (rope, rope-v0)
+    return (order.index(task) if task in order else len(order), base, fields)
 
 
 def group(runs: list[Run]) -> dict[tuple[str, str], list[Run]]:
