@@ -12,6 +12,7 @@ import importlib
 import importlib.util
 import inspect
 import json
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -112,7 +113,9 @@ def make(name: str, **kwargs) -> gym.Env:
     try:
         if ":" in name:
             return env_class(name)(**kwargs)
-        return gym.make(resolve(name).env_id, disable_env_checker=True, **kwargs).unwrapped
+        with warnings.catch_warnings():  # an older version is a deliberate choice here (rope-v0), not outdated
+            warnings.filterwarnings("ignore", message=".*is out of date", category=DeprecationWarning)
+            return gym.make(resolve(name).env_id, disable_env_checker=True, **kwargs).unwrapped
     except (TypeError, ValueError) as exc:  # a constructor's own check of an option's value
         raise UsageError(f"bad option for env {name}: {' '.join(str(exc).split())}") from None
 

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from pear.envs import kitchen
-from pear.envs.kitchen import BONUS_THRESH, INIT_QPOS, KitchenEnv
+from pear.envs.kitchen import BONUS_THRESH, INIT_QPOS, KitchenEnv, TaskKitchenEnv
+from pear.experts import make_expert
 from pear.experts.kitchen import KitchenExpert
 
 MICROWAVE, BURNER = 22, [11, 12]
@@ -89,3 +90,55 @@ def test_expert_opens_microwave_and_turns_burner(env: KitchenEnv) -> None:
         wins += bool(info["is_success"])
         assert env.joint_value("microwave") < -0.45, (index, errors)
     assert wins == 3
+
+
+# ------------------------------------------------------------------ the authors' kitchen (pear/Kitchen-v1)
+@pytest.fixture(scope="module")
+def task_env() -> TaskKitchenEnv:
+    return TaskKitchenEnv()
+
+
+def test_authors_kitchen_goal_is_the_three_task_joints(task_env: TaskKitchenEnv) -> None:
+    obs, info = task_env.reset(options={"split": "train", "index": 0})
+    assert obs["observation"].shape == (30,) and obs["achieved_goal"].shape == obs["desired_goal"].shape == (3,)
+    np.testing.assert_array_equal(obs["desired_goal"], [-0.88, -0.01, -0.75])
+    np.testing.assert_array_equal(obs["achieved_goal"], task_env.data.qpos[[*BURNER, MICROWAVE]])
+    assert (task_env.c, task_env.horizon) == (17, 289) and not info["is_success"]
+    # the success rule is the harder kitchen's on those joints: each task element strictly within 0.3
+    near = np.array([-0.88 + 0.2, -0.01 + 0.2, -0.75 + 0.29])
+    assert task_env.success(near, obs["desired_goal"]) and not task_env.success(near + [0, 0, 0.02], obs["desired_goal"])
+    np.testing.assert_allclose(task_env.goal_distance(near, obs["desired_goal"]), 0.29)
+
+
+def test_authors_kitchen_trains_from_one_start_and_tests_on_perturbed_ones(task_env: TaskKitchenEnv) -> None:
+    pool = task_env.config_pool()
+    assert len(np.unique(pool["train"], axis=0)) == 1  # the authors' one deterministic start
+    np.testing.assert_array_equal(pool["train"][0, :7], INIT_QPOS[:7])  # FrankaKitchen-v1's arm pose
+    held = np.concatenate([pool["valid"], pool["test"]])
+    assert len(np.unique(np.round(held, 6), axis=0)) == 200
+    assert 0.05 < np.abs(held[:, :7] - INIT_QPOS[:7]).max() <= kitchen.HELDOUT_NOISE + 1e-12
+    # fresh training starts are the train start too: nothing of the held-out ones leaks into training
+    np.testing.assert_array_equal(task_env.sample_training_config(np.random.default_rng(0)), pool["train"][0])
+    noisy = TaskKitchenEnv(start_noise=0.05).config_pool()["train"]
+    assert len(np.unique(np.round(noisy, 6), axis=0)) == 100 and np.abs(noisy[:, :7] - INIT_QPOS[:7]).max() <= 0.05
+    with pytest.raises(ValueError, match="start_noise"):
+        TaskKitchenEnv(start_noise=-0.1)
+
+
+def _solve(env, expert, split: str, index: int) -> tuple[bool, int | None]:
+    """(success at the end of the episode, the step at which both tasks were first done)."""
+    obs, _ = env.reset(options={"split": split, "index": index})
+    expert.reset(env, obs)
+    done = None
+    for t in range(env.horizon):
+        obs, _, _, _, info = env.step(expert.act(obs))
+        if info["is_success"] and done is None:
+            done = t + 1
+    return bool(info["is_success"]), done
+
+
+def test_authors_kitchen_expert_finishes_in_about_half_the_horizon(task_env: TaskKitchenEnv) -> None:
+    expert = make_expert("kitchen")
+    for split, index in (("train", 0), ("test", 0), ("test", 1)):
+        success, done = _solve(task_env, expert, split, index)
+        assert success and done is not None and done <= 0.5 * task_env.horizon, (split, index, done)

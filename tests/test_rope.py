@@ -9,7 +9,7 @@ import pytest
 
 from pear.envs import rope
 from pear.envs.base import _draw_pool
-from pear.envs.rope import RopeEnv
+from pear.envs.rope import AnchoredRopeEnv, RopeEnv
 from pear.experts.rope import RopePoker
 
 SAMPLE = range(12)  # train configurations used by the goal and expert tests (goals cached per process)
@@ -97,3 +97,77 @@ def test_poker_succeeds_on_a_sample(env: RopeEnv) -> None:
                 wins += 1
                 break
     assert wins >= 0.6 * len(SAMPLE)
+
+
+# ------------------------------------------------------------------ the anchored rope (pear/Rope-v1)
+@pytest.fixture(scope="module")
+def anchored() -> AnchoredRopeEnv:
+    return AnchoredRopeEnv()
+
+
+def test_anchored_rope_bends_but_never_slides_or_turns(anchored: AnchoredRopeEnv) -> None:
+    rng = np.random.default_rng(1)
+    geo = anchored.geometry()
+    fixed = rope.anchored_chain_xy(np.zeros(rope.N_BENDS))[:2]
+    moving = []
+    for k in range(300):
+        if k % 60 == 0:
+            anchored.reset(options={"split": "train", "index": k // 60})
+        _, _, _, _, info = anchored.step(_adversarial_action(anchored, rng, k))
+        assert not info["unstable"], k
+        xy = anchored.links_xy()
+        np.testing.assert_allclose(xy[:2], fixed, atol=1e-9)  # the anchor link and its tip
+        np.testing.assert_allclose(np.linalg.norm(np.diff(xy, axis=0), axis=1), geo["spacing"], atol=1e-9)
+        assert np.abs(anchored.bend_angles()).max() <= geo["bend_limit"] + 0.005, k
+        # a poke lowered onto a link can press the rope into the soft table; it is still coming back up (and
+        # the chain still swinging a little) when the poke ends, on about 1 poke in 300 of these
+        assert np.abs(anchored.links_z() - geo["radius"]).max() < 0.005, k
+        moving.append(np.abs(anchored.data.qvel).max())
+    assert np.mean(np.array(moving) < 0.1) >= 0.99 and max(moving) < 1.0
+
+
+def test_subgoal_space_names_exactly_the_shapes_the_rope_takes(anchored: AnchoredRopeEnv) -> None:
+    rng = np.random.default_rng(2)
+    u = rng.uniform(-1.0, 1.0, (64, rope.N_BENDS))
+    shapes = anchored.subgoal_to_goal(u).reshape(64, rope.N_LINKS, 2)
+    assert anchored.subgoal_space.shape == (rope.N_BENDS,)
+    np.testing.assert_allclose(np.linalg.norm(np.diff(shapes, axis=1), axis=2), rope.SPACING, atol=1e-12)
+    np.testing.assert_allclose(anchored.goal_to_subgoal(shapes.reshape(64, -1)), u, atol=1e-6)
+    # the decoding is the simulated chain's own kinematics: put the rope in those bends and read it back
+    anchored.reset(options={"split": "train", "index": 0})
+    anchored._set_rope(np.concatenate([u[0] * rope.BEND_LIMIT, [0.0]]))
+    np.testing.assert_allclose(anchored.links_xy(), shapes[0], atol=1e-9)
+    # every goal is such a shape: encoding it loses nothing the success test could see
+    for i in SAMPLE:
+        goal = anchored.reset(options={"split": "train", "index": i})[0]["desired_goal"]
+        back = anchored.subgoal_to_goal(anchored.goal_to_subgoal(goal))
+        assert float(anchored.goal_distance(back, goal)) < 0.01 * anchored.delta, i
+
+
+def test_noop_poke_leaves_the_rope_alone(anchored: AnchoredRopeEnv) -> None:
+    for i in SAMPLE[:4]:
+        before = anchored.reset(options={"split": "train", "index": i})[0]["achieved_goal"]
+        after = anchored.step(anchored.noop_action())[0]["achieved_goal"]
+        np.testing.assert_allclose(after, before, atol=1e-4)
+
+
+def test_anchored_goals_are_reachable_and_not_trivial(anchored: AnchoredRopeEnv) -> None:
+    dists = []
+    for i in SAMPLE:
+        obs, info = anchored.reset(options={"split": "train", "index": i})
+        d0 = float(anchored.goal_distance(obs["achieved_goal"], obs["desired_goal"]))
+        assert d0 > anchored.delta and not info["is_success"], (i, d0)
+        dists.append(d0)
+    assert np.median(dists) > 2 * anchored.delta
+
+
+def test_poker_solves_the_anchored_rope_and_holds_it(anchored: AnchoredRopeEnv) -> None:
+    """Judged as collection judges a demo: success at the end of the whole episode."""
+    expert, wins = RopePoker(), 0
+    for i in SAMPLE:
+        obs, _ = anchored.reset(options={"split": "train", "index": i})
+        expert.reset(anchored, obs)
+        for _ in range(anchored.horizon):
+            obs, _, _, _, info = anchored.step(expert.act(obs))
+        wins += int(info["is_success"])
+    assert wins >= 0.95 * len(SAMPLE)

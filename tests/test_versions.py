@@ -1,0 +1,75 @@
+"""Versioned envs: short names and ids, a demo file of one version refused by the other, run folders made
+before versions, and the agent's use of the anchored rope's subgoal space and no-op poke."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pear.envs
+from pear.errors import UsageError
+from pear.learn.presets import resolve
+from pear.learn.run_folder import read_config
+from pear.learn.trainer import Trainer
+from pear.workflows.report_runs import load_run
+from pear_cli.app import run as cli
+
+SMALL = {"steps": 50, "eval_every": 50, "eval_episodes": 1, "eval_train_episodes": 1, "final_eval_episodes": 1,
+         "hidden": (16, 16), "batch_size": 16, "updates_per_episode": 1, "demos": ""}
+RESULTS = Path(__file__).resolve().parents[1] / "results"
+
+
+def test_short_names_mean_the_newest_version_and_ids_name_each():
+    assert pear.envs.resolve("rope").env_id == "pear/Rope-v1" and pear.envs.resolve("kitchen").env_id == "pear/Kitchen-v1"
+    assert pear.envs.resolve("rope-v0").env_id == "pear/Rope-v0" and pear.envs.resolve("pear/Kitchen-v0").name == "kitchen-v0"
+    assert [pear.envs.family(n) for n in ("rope-v0", "rope", "kitchen-v0", "hier-neg")] == ["rope", "rope", "kitchen",
+                                                                                           "hier-neg"]
+    assert type(pear.envs.make("rope-v0")).__name__ == "RopeEnv" and pear.envs.make("kitchen").horizon == 289
+
+
+def test_a_demo_file_of_the_other_version_is_refused_in_one_line(tmp_path, capsys):
+    demos = tmp_path / "k0.h5"
+    assert cli(["collect", "--env", "kitchen-v0", "--episodes", "1", "--out", str(demos)]) == 0
+    capsys.readouterr()
+    assert cli(["train", "--algo", "pear-bc", "--env", "kitchen", "--demos", str(demos), "--out",
+                str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pear/Kitchen-v0" in err[0] and "pear/Kitchen-v1" in err[0] and "kitchen-v0" in err[0]
+    assert not (tmp_path / "run" / "checkpoint.pt").exists()
+
+
+def test_run_folders_without_an_env_id_are_of_the_former_version(tmp_path):
+    old = RESULTS / "paper-table" / "pear-irl-rope-v0-s0"
+    run = tmp_path / "old"
+    shutil.copytree(old, run)
+    assert json.loads((run / "config.json").read_text())["env"] == "rope" and "env_id" not in json.loads(
+        (run / "env.json").read_text())
+    assert read_config(run).env == "rope-v0" and load_run(run).env == "rope-v0"
+    (run / "env.json").write_text(json.dumps({"env": "rope", "env_id": "pear/Rope-v1", "env_kwargs": {}}))
+    assert read_config(run).env == "rope" and load_run(run).env == "rope"
+
+
+def test_hierarchy_on_the_anchored_rope_proposes_bends_and_leaves_a_reached_subgoal_alone(tmp_path):
+    t = Trainer(resolve("hier", "rope", "cpu", SMALL), tmp_path / "a")
+    agent, env = t.agent, t.env
+    assert agent.spec.high_act_dim == 13 and agent.subgoal_unit.shape == (13,)
+    obs, _ = env.reset(options={"split": "train", "index": 0})
+    agent.reset(obs)
+    action = agent.act(obs, deterministic=True)
+    assert action.shape == (3,)
+    np.testing.assert_allclose(agent.subgoal, env.subgoal_to_goal(agent.subgoal_unit))
+    np.testing.assert_allclose(agent.to_unit(agent.subgoal), agent.subgoal_unit, atol=1e-5)
+    # the authors' guard (the cpu preset's noop_within 0.1): at its subgoal the low level pokes off the rope
+    assert t.cfg.structure.noop_within == 0.1
+    agent.t, agent.subgoal = 1, obs["achieved_goal"].copy()  # within a segment, at its subgoal
+    np.testing.assert_array_equal(agent.act(obs, deterministic=True), env.noop_action())
+    box = Trainer(resolve("hier", "rope", "cpu", {**SMALL, "subgoal_space": "box", "noop_within": 0.0}), tmp_path / "b")
+    assert box.agent.spec.high_act_dim == 30
+    with pytest.raises(UsageError, match="subgoal_space=box"):
+        Trainer(resolve("hier", "rope", "cpu", {**SMALL, "subgoal_range": 0.1}), tmp_path / "c")
+    with pytest.raises(UsageError, match="no-op"):
+        Trainer(resolve("hier", "pick", "cpu", {**SMALL, "noop_within": 0.1}), tmp_path / "d")
