@@ -32,7 +32,7 @@ from pear.experts import make_expert
 from pear.learn.evaluation import rollout
 from pear.learn.trainer import load_run
 
-#: envs whose expert reaches whatever goal it is given, so it can stand in for the low level
+#: tasks (every version) whose expert reaches whatever goal it is given, so it can stand in for the low level
 GOAL_FOLLOWING = ("pick", "rope")
 
 
@@ -92,7 +92,7 @@ def measure(run: str, mode: str, split: str, episodes: int) -> dict[str, Any]:
     if not hasattr(agent, "history"):
         raise SystemExit(f"{run}: needs a hierarchical run")
     name = pear.envs.resolve(cfg.env).name
-    if mode == "expert-low" and name not in GOAL_FOLLOWING:
+    if mode == "expert-low" and pear.envs.family(name) not in GOAL_FOLLOWING:
         return {"mode": mode, "skipped": f"the {name} expert does not act toward an arbitrary subgoal"}
     state = swap(agent, env, name, mode, split, trainer.env_kwargs) if mode in ("expert-subgoals", "expert-low") else {}
     succ, reach, failed = [], [], []
