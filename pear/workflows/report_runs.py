@@ -89,8 +89,9 @@ def load_run(path: str | Path) -> Run:
         if not isinstance(starts, dict) or not isinstance(starts.get("starts"), list):
             raise DataError(f"{path / PROVENANCE}: not a provenance record (a JSON object with a starts list)")
         prov = [s for s in starts["starts"] if isinstance(s, dict)]
+    cfg["env"] = recorded_env(path, str(cfg.get("env")))
     label = algo_label(cfg, cfg_file, demo_diffs(path))
-    return Run(path, env_label(path, recorded_env(path, str(cfg.get("env")))), label, seed, rows, prov)
+    return Run(path, env_label(path, cfg["env"]), label, seed, rows, prov)
 
 
 #: the numbers of a metrics row a report reads: (key, lowest, highest, may be null)
