@@ -400,7 +400,7 @@ def test_sweep_checks_the_whole_grid_before_the_first_job(pm, tmp_path, capsys, 
     one_error(capsys, run(base + ["--envs", f"{ENV},mzae"]), 2, "unknown env 'mzae'")
     one_error(capsys, run(base + ["--envs", ENV, "--set", "lr=-1"]), 2, "lr")
     one_error(capsys, run(base[:2] + ["pear-bc,nope"] + base[3:] + ["--envs", ENV]), 2, "nope")
-    one_error(capsys, run(base[:-len(SETS)] + ["--envs", "pick"]), 3, "observation has size (3,)")  # point mass
+    one_error(capsys, run(base[:-len(SETS)] + ["--envs", "pick"]), 2, "holds demos of tests/PointMass, but env pick")
     assert not (tmp_path / "sw").exists()
 
 

@@ -38,7 +38,7 @@ def _needs_demos(algo: str) -> bool:
 @pytest.mark.parametrize("algo", list(ALGOS))
 def test_every_algorithm_trains_on_every_env(algo, env, demo_files, tmp_path):
     over = {**SMOKE, "demos": demo_files[env] if _needs_demos(algo) else ""}
-    if env in ALGOS[algo].not_on:
+    if pear.envs.family(env) in ALGOS[algo].not_on:
         with pytest.raises(UsageError, match=f"{algo} does not run on {env}"):
             resolve(algo, env, "cpu", over)
         return

@@ -337,7 +337,7 @@ def test_training_env_takes_the_demo_files_env_options(tmp_path):
     kwargs = demo_env_kwargs(cfg)
     assert kwargs == {"goal_mode": "fixed"}
     assert pear.envs.make(cfg.env, **kwargs).goal_mode == "fixed"
-    with pytest.raises(UsageError, match="holds demos of env 'maze'"):
+    with pytest.raises(UsageError, match="holds demos of pear/Maze-v0, but env pick is pear/Pick-v0"):
         demo_env_kwargs(resolve("pear-bc", "pick", overrides={"demos": str(path)}))
 
 
