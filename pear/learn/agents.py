@@ -15,7 +15,6 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 import torch
-from torch import nn
 
 from pear.learn.buffers import HERBuffer, TransitionSet, mix
 from pear.errors import UsageError
