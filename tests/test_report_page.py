@@ -39,11 +39,13 @@ def test_grid_cells_are_the_hand_computed_ones(runs):
     # best on pick: pear-bc (mean 0.6, 0.5-0.7); pear-irl's 0.2-0.9 overlaps it, bc's 0.3 does not
     assert g["cells"][("pick", "pear-bc")]["best"] and irl["best"] and not bc_["best"]
     assert g["cells"][("maze", "pear-irl")]["best"] and not g["cells"][("maze", "pear-bc")]["best"]
-    # the average only over the envs every method ran: bc has no maze, so pick alone
-    assert g["average"] == {"envs": ["pick"], "mean": {"pear-irl": pytest.approx(0.5), "pear-bc": pytest.approx(0.6),
-                                                        "bc": pytest.approx(0.3)}}
+    # the average over the envs every method run on more than one env ran: bc ran on pick only, so it has
+    # none and does not shrink the others' to pick
+    assert g["average"] == {"envs": ["maze", "pick"], "mean": {"pear-irl": pytest.approx(0.55),
+                                                               "pear-bc": pytest.approx(0.55), "bc": None}}
     md = table_grid(summary(find_runs([runs])))
     assert "| pick | **0.50 (0.20–0.90) ×3; paper 0.92 (-0.42)** |" in md and "| 0.30 ×1 |" in md
+    assert md.strip().endswith("| average (maze, pick) | 0.55 | 0.55 | – |")
 
 
 def test_a_config_and_seed_count_once_and_the_repeat_is_named(runs):

@@ -59,16 +59,16 @@ with the deterministic actor; test configurations are held out from the demos an
 {% if not transposed %}<tr><th>env</th>{% for a in grid.algos %}<th>{{ a|breakable }}</th>{% endfor %}</tr>
 {% for env in grid.envs %}<tr><td>{{ env|breakable }}</td>{% for a in grid.algos %}<td>{{ cell(grid.cells.get((env, a))) }}</td>{% endfor %}</tr>
 {% endfor %}
-{% if grid.average %}<tr><td>average<span class="sub">{{ grid.average.envs|join(", ") }}</span></td>{% for a in grid.algos %}<td>{{ "%.2f"|format(grid.average.mean[a]) }}</td>{% endfor %}</tr>{% endif %}
+{% if grid.average %}<tr><td>average<span class="sub">{{ grid.average.envs|join(", ") }}</span></td>{% for a in grid.algos %}<td>{{ "–" if grid.average.mean[a] is none else "%.2f"|format(grid.average.mean[a]) }}</td>{% endfor %}</tr>{% endif %}
 {% else %}<tr><th>method</th>{% for env in grid.envs %}<th>{{ env|breakable }}</th>{% endfor %}{% if grid.average %}<th>average<span class="sub">{{ grid.average.envs|join(", ") }}</span></th>{% endif %}</tr>
-{% for a in grid.algos %}<tr><td>{{ a|breakable }}</td>{% for env in grid.envs %}<td>{{ cell(grid.cells.get((env, a))) }}</td>{% endfor %}{% if grid.average %}<td>{{ "%.2f"|format(grid.average.mean[a]) }}</td>{% endif %}</tr>
+{% for a in grid.algos %}<tr><td>{{ a|breakable }}</td>{% for env in grid.envs %}<td>{{ cell(grid.cells.get((env, a))) }}</td>{% endfor %}{% if grid.average %}<td>{{ "–" if grid.average.mean[a] is none else "%.2f"|format(grid.average.mean[a]) }}</td>{% endif %}</tr>
 {% endfor %}{% endif %}
 </table></div>
 <p class="muted">Each cell: mean final test success over seeds, (min&ndash;max) where there are two or more,
 &times;n the number of seeds; bold where that range overlaps the best cell's of the env. Below it the paper's number
 (read by eye from its curves, &plusmn;0.03; &dagger;: train success, the paper had no held-out rollouts there)
 and our difference to it, and where the runs logged it, the mean subgoals per demo of their last
-re-population of D_g. The average covers only the envs every method ran. A config and seed is counted once:
+re-population of D_g. The average covers the envs every method run on more than one env ran. A config and seed is counted once:
 a second run of it (same config, another folder) is marked as a repeat and left out.</p>
 
 {% if aggregates or improvement %}<h2 id="over-envs">Over all environments</h2>

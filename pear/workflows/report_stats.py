@@ -195,7 +195,8 @@ def table_algo_by_env(rows: list[dict[str, Any]]) -> str:
 def grid(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """The env × method grid of a page: per cell the summary row, the difference to the paper's number and
     whether its range over seeds overlaps the best cell's of that env (``best``: bold); an average row over
-    the envs every method ran (None where no env has them all)."""
+    the envs every method run on more than one env ran (None where no env has them all; a method run on one
+    env only has no average)."""
     algos, envs, cell = _grid(rows)
     cells: dict[tuple[str, str], dict[str, Any]] = {}
     for env in envs:
@@ -204,10 +205,13 @@ def grid(rows: list[dict[str, Any]]) -> dict[str, Any]:
         for r in present:
             diff = None if r.get("paper") is None else r["mean"] - r["paper"]
             cells[(env, r["algo"])] = {**r, "diff": diff, "best": r["max"] >= top["min"]}
-    common = [e for e in envs if all((e, a) in cell for a in algos)]
+    # a method run on one env only (a diagnostic) must not shrink the average to that env: it gets none
+    broad = [a for a in algos if sum((e, a) in cell for e in envs) > 1] or algos
+    common = [e for e in envs if all((e, a) in cell for a in broad)]
     average = None
     if common and len(algos) > 1:
-        average = {"envs": common, "mean": {a: float(np.mean([cell[(e, a)]["mean"] for e in common])) for a in algos}}
+        average = {"envs": common, "mean": {a: float(np.mean([cell[(e, a)]["mean"] for e in common]))
+                                            if all((e, a) in cell for e in common) else None for a in algos}}
     return {"algos": algos, "envs": envs, "cells": cells, "average": average}
 
 
@@ -231,7 +235,8 @@ def table_grid(rows: list[dict[str, Any]]) -> str:
         lines.append(f"| {env} | " + " | ".join(parts) + " |")
     if g["average"]:
         lines.append(f"| average ({', '.join(g['average']['envs'])}) | "
-                     + " | ".join(f"{g['average']['mean'][a]:.2f}" for a in g["algos"]) + " |")
+                     + " | ".join("–" if g["average"]["mean"][a] is None else f"{g['average']['mean'][a]:.2f}"
+                                  for a in g["algos"]) + " |")
     return "\n".join(lines) + "\n"
 
 
