@@ -78,6 +78,8 @@ class KitchenEnv(PearGoalEnv):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 12}
     #: joint speed (rad/s, m/s for the fingers) of a unit action
     max_joint_speed: ClassVar[float] = MAX_JOINT_SPEED
+    #: task element -> its entries in the goal vector
+    task_cols: ClassVar[dict[str, np.ndarray]] = {name: idx for name, (idx, _) in TASKS.items()}
 
     def __init__(self, render_mode: str | None = None, width: int = 480, height: int = 480) -> None:
         self.action_space = spaces.Box(-1.0, 1.0, shape=(N_ROBOT,), dtype=np.float32)
@@ -123,7 +125,7 @@ class KitchenEnv(PearGoalEnv):
     def task_errors(self, achieved: np.ndarray, desired: np.ndarray) -> dict[str, np.ndarray]:
         """Per task element, the L2 error over its indices (vectorised over leading axes)."""
         a, d = np.asarray(achieved), np.asarray(desired)
-        return {name: np.linalg.norm(a[..., idx] - d[..., idx], axis=-1) for name, (idx, _) in TASKS.items()}
+        return {name: np.linalg.norm(a[..., idx] - d[..., idx], axis=-1) for name, idx in self.task_cols.items()}
 
     def goal_distance(self, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
         """The largest task-element error (microwave, bottom burner); the other entries are not scored."""
@@ -201,6 +203,8 @@ class TaskKitchenEnv(KitchenEnv):
 
     c: ClassVar[int] = 17
     horizon: ClassVar[int] = 289
+    task_cols: ClassVar[dict[str, np.ndarray]] = {name: np.searchsorted(TASK_DIMS, idx)
+                                                  for name, (idx, _) in TASKS.items()}
 
     def __init__(self, render_mode: str | None = None, width: int = 480, height: int = 480,
                  start_noise: float = 0.0) -> None:
@@ -239,14 +243,9 @@ class TaskKitchenEnv(KitchenEnv):
     def _apply_config(self, config: np.ndarray) -> np.ndarray:
         super()._apply_config(config)
         goal = np.zeros(len(TASK_DIMS))
-        for idx, value in TASKS.values():
-            goal[np.searchsorted(TASK_DIMS, idx)] = value
+        for name, (_, value) in TASKS.items():
+            goal[self.task_cols[name]] = value
         return goal
 
     def _achieved_goal(self) -> np.ndarray:
         return self.data.qpos[TASK_DIMS].copy()
-
-    def task_errors(self, achieved: np.ndarray, desired: np.ndarray) -> dict[str, np.ndarray]:
-        a, d = np.asarray(achieved), np.asarray(desired)
-        return {name: np.linalg.norm(a[..., np.searchsorted(TASK_DIMS, idx)] - d[..., np.searchsorted(TASK_DIMS, idx)],
-                                     axis=-1) for name, (idx, _) in TASKS.items()}

@@ -206,9 +206,14 @@ class RopeEnv(PearGoalEnv):
         return best.ravel()
 
     @staticmethod
+    def _random_bends(rng: np.random.Generator) -> np.ndarray:
+        """Smooth random bends: a random walk within 0.8 of the hinge limit."""
+        return np.clip(np.cumsum(rng.normal(0.0, 0.05, N_LINKS - 1)) + rng.uniform(-0.1, 0.1), -0.14, 0.14)
+
+    @staticmethod
     def _random_start(rng: np.random.Generator) -> np.ndarray:
-        """A smooth random rope (random-walk bends within 0.8 of the limit), centred near the middle."""
-        bends = np.clip(np.cumsum(rng.normal(0.0, 0.05, N_LINKS - 1)) + rng.uniform(-0.1, 0.1), -0.14, 0.14)
+        """A smooth random rope (:meth:`_random_bends`), centred near the middle."""
+        bends = RopeEnv._random_bends(rng)
         yaw = rng.uniform(-np.pi, np.pi)
         xy = chain_xy(np.zeros(2), yaw, bends)
         root = rng.uniform(-0.08, 0.08, 2) - xy.mean(axis=0)
@@ -226,14 +231,19 @@ class RopeEnv(PearGoalEnv):
         return start, theta
 
     def _set_rope(self, start: np.ndarray) -> None:
+        """Reset the simulation to the rope a configuration starts from, resting on the table, pusher up."""
         mujoco.mj_resetData(self.model, self.data)
+        self._place_rope(start)
+        self.data.mocap_pos[self._pusher_mocap] = [0.0, 0.0, PUSHER_UP]
+        mujoco.mj_forward(self.model, self.data)
+
+    def _place_rope(self, start: np.ndarray) -> None:
+        """Write a start rope (root x, y, yaw, 14 bends) into qpos, the root at its resting height."""
         a = self._z_qadr - 2  # root x, y, z, yaw
         self.data.qpos[a:a + 2] = start[:2]
         self.data.qpos[a + 2] = self._rest_z
         self.data.qpos[a + 3] = start[2]
         self.data.qpos[a + 4:a + 4 + N_LINKS - 1] = start[3:3 + N_LINKS - 1]
-        self.data.mocap_pos[self._pusher_mocap] = [0.0, 0.0, PUSHER_UP]
-        mujoco.mj_forward(self.model, self.data)
 
     def _apply_config(self, config: np.ndarray) -> np.ndarray:
         goal = self._goal_for(config)
@@ -373,17 +383,10 @@ class AnchoredRopeEnv(RopeEnv):
     def _sample_config(self, rng: np.random.Generator) -> np.ndarray:
         return np.concatenate([self._random_bends(rng), [rng.integers(2**31)]])
 
-    @staticmethod
-    def _random_bends(rng: np.random.Generator) -> np.ndarray:
-        """Smooth random bends (a random walk within 0.8 of the limit), as the free rope's start."""
-        return np.clip(np.cumsum(rng.normal(0.0, 0.05, N_LINKS - 1)) + rng.uniform(-0.1, 0.1), -0.14, 0.14)
-
-    def _set_rope(self, start: np.ndarray) -> None:
-        mujoco.mj_resetData(self.model, self.data)
+    def _place_rope(self, start: np.ndarray) -> None:
+        """Write a start rope (14 bends) into qpos, resting on the table."""
         self.data.qpos[self._z_qadr] = self._rest_z
         self.data.qpos[self._bend_qadr:self._bend_qadr + N_LINKS - 1] = start
-        self.data.mocap_pos[self._pusher_mocap] = [0.0, 0.0, PUSHER_UP]
-        mujoco.mj_forward(self.model, self.data)
 
     def noop_action(self) -> np.ndarray:
         """A poke that leaves the rope alone (outward from the poke area's far corner)."""

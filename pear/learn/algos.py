@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from pear.envs import family
+
+
 @dataclass(frozen=True)
 class Algo:
     """An algorithm: what it is in one line, its field values, and the envs it cannot run on."""
