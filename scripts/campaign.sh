@@ -7,7 +7,8 @@
 # SUITE names suites/SUITE.toml; REV is a commit (default HEAD). The commit is checked out in its own git
 # worktree with its own .venv (edits in progress here cannot reach a running job), where `pear sweep
 # --suite` runs the jobs JOBS at a time (default 2, one torch thread each; JOBS=1 gives a job both
-# threads; the paper-preset suite runs alone), collects the demo files they need, skips finished jobs,
+# threads; the paper-preset suite runs alone; THREADS sets the torch threads per job, e.g. THREADS=1 JOBS=1
+# for two campaigns side by side), collects the demo files they need, skips finished jobs,
 # resumes killed ones, and gathers each finished run's small files into results/SUITE/<run>/ of this
 # checkout, which this script commits (that path only) as they appear. Rerun the same command to continue
 # after a kill or on a fresh machine: gathered runs are skipped. CAMPAIGN_UNTIL (08:10, or
@@ -22,7 +23,7 @@ REV=$(git -C "$MAIN" rev-parse --verify "${2:-HEAD}^{commit}")
 WT=${CAMPAIGN_WORKTREE:-$MAIN/../campaign-${REV:0:12}}
 JOBS=${JOBS:-2}
 [ "$SUITE" != paper-preset ] || JOBS=1
-THREADS=$(( JOBS >= 2 ? 1 : 2 ))
+THREADS=${THREADS:-$(( JOBS >= 2 ? 1 : 2 ))}
 
 [ -d "$WT" ] || git -C "$MAIN" worktree add --detach "$WT" "$REV"
 [ "$(git -C "$WT" rev-parse HEAD)" = "$REV" ] || { echo "error: $WT is not at $REV" >&2; exit 2; }
