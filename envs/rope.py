@@ -39,6 +39,7 @@ PUSHER_HALF = 0.03  # half-length of the pusher's vertical segment
 TIMESTEP = 0.002
 # physics steps of the poke phases (lower, drag, lift, settle)
 LOWER_STEPS, DRAG_STEPS, LIFT_STEPS, SETTLE_STEPS = 10, 100, 10, 80
+ANCHOR_PLAY = 0.005  # how far the anchored rope's pin lets it move up or down
 PUSHER_UP = 0.15  # pusher centre height when lifted
 PUSHER_DOWN = PUSHER_RADIUS + PUSHER_HALF + 0.003  # bottom 3 mm above the table, axis spans the rope
 # goal generation: rope-hitting random pokes applied to the start rope, at least GOAL_POKES[0..1] of
@@ -57,8 +58,12 @@ def _rope_xml(anchor: tuple[float, float, float] | None = None) -> str:
     for i in range(N_LINKS):
         if i == 0 and anchor is not None:
             # a vertical slide only: the rope rests on the table under gravity (without it, the table's
-            # contacts act along no degree of freedom and the chain jitters), but cannot slide or turn
-            joints = '<joint name="root_z" type="slide" axis="0 0 1"/>'
+            # contacts act along no degree of freedom and the chain jitters), but cannot slide or turn.
+            # The slide's limit is the pin's play: a link squeezed under the pusher's rounded end presses
+            # the rope into the soft table, whose rebound would otherwise throw the whole rope up (up to
+            # 17 cm) when the pusher lets go
+            joints = (f'<joint name="root_z" type="slide" axis="0 0 1" limited="true" '
+                      f'range="{-ANCHOR_PLAY} {ANCHOR_PLAY}"/>')
             pos = " ".join(f"{v:.6g}" for v in anchor)
         elif i == 0:
             joints = (
