@@ -35,9 +35,11 @@ def test_every_job_resolves(path):
 
 
 def test_the_paper_table_suite_is_three_seeds_of_both_pear_variants_on_every_env():
-    """Every env, rope and kitchen in both versions: 6 x 2 x 3 jobs, then the 2 harder versions' 2 x 2 x 3."""
+    """Every env, rope and kitchen in both versions: 6 x 2 x 3 jobs, then the 2 harder versions' 2 x 2 x 3; the
+    authors' kitchen trains from its varied demos."""
     entries = suite_entries(load_suite(ROOT / "suites" / "paper-table.toml"))
-    assert len(entries) == 48 and [e["name"] for e in entries[:2]] == ["pear-irl-pick-s0", "pear-bc-pick-s0"]
+    assert len(entries) == 48 and [e["name"] for e in entries[:2]] == ["pear-irl-kitchen-s0", "pear-bc-kitchen-s0"]
+    assert {e["demos"] for e in entries if e["env"] == "kitchen"} == {"kitchen_varied"}
     assert {e["env"] for e in entries} == {"maze", "pick", "bin", "hollow", "rope", "kitchen", "rope-v0", "kitchen-v0"}
 
 
