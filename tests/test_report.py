@@ -16,7 +16,7 @@ from pear.errors import UsageError
 from pear.learn.presets import resolve
 from pear.workflows.report_figures import ablation_axes
 from pear.workflows.report_runs import find_runs
-from pear.workflows.report_stats import iqm, iqm_ci, markdown_table, summary, table_algo_by_env, table_by_env, task_aggregates
+from pear.workflows.report_stats import iqm, iqm_ci, markdown_table, summary, table_algo_by_env, table_by_env
 from pear_cli.app import run
 
 

@@ -453,8 +453,6 @@ def test_device_cpu_is_todays_run_and_cuda_without_a_gpu_is_a_usage_error(demos,
 def test_checkpoints_load_onto_the_requested_device(demos, tmp_path, monkeypatch):
     """Every checkpoint and snapshot read maps its tensors onto the device asked for, so a run saved on a
     GPU loads on a CPU and the reverse."""
-    import pear.learn.run_folder
-    import pear.learn.trainer
     from pear.learn.run_folder import list_snapshots, load_snapshot
     from pear.learn.trainer import load_run
 
