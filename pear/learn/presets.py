@@ -51,8 +51,10 @@ CPU_ENV: dict[str, dict[str, Any]] = {
     "hollow": {"steps": 100_000, "eval_every": 10_000},
     # the anchored rope: the authors' no-op poke within 0.1 of the subgoal
     "rope": {"steps": 40_000, "eval_every": 4_000, "repopulate_every": 10_000, "noop_within": 0.1},
-    # the authors' kitchen trains from one start: one train episode tells a deterministic policy's success there
-    "kitchen": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 1},
+    # the authors' kitchen trains from one start: one train episode tells a deterministic policy's success
+    # there; its 289-step episodes get 200 gradient updates each (why: docs/learning.md)
+    "kitchen": {"steps": 60_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 1,
+                "updates_per_episode": 200},
     "rope-v0": {"steps": 40_000, "eval_every": 4_000, "repopulate_every": 10_000},
     "kitchen-v0": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10},
 }
