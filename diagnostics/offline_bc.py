@@ -19,13 +19,13 @@ import torch
 
 import pear.envs
 from pear.data.hdf5 import read_demos
+from pear.learn.sac import mlp
 
 
 def fit(x: np.ndarray, y: np.ndarray, iters: int, hidden: int, seed: int) -> torch.nn.Module:
     """An MLP fit to y from standardised x by Adam on minibatches of 256."""
     torch.manual_seed(seed)
-    net = torch.nn.Sequential(torch.nn.Linear(x.shape[1], hidden), torch.nn.ReLU(),
-                              torch.nn.Linear(hidden, hidden), torch.nn.ReLU(), torch.nn.Linear(hidden, y.shape[1]))
+    net = mlp(x.shape[1], (hidden, hidden), y.shape[1])
     opt = torch.optim.Adam(net.parameters(), 1e-3)
     xt, yt = torch.as_tensor(x, dtype=torch.float32), torch.as_tensor(y, dtype=torch.float32)
     gen = torch.Generator().manual_seed(seed)
@@ -36,6 +36,11 @@ def fit(x: np.ndarray, y: np.ndarray, iters: int, hidden: int, seed: int) -> tor
         loss.backward()
         opt.step()
     return net
+
+
+def features(obs: dict[str, np.ndarray]) -> np.ndarray:
+    """The cloned policy's input: observation and goal, side by side (one row or a demo's rows)."""
+    return np.concatenate([obs["observation"], obs["desired_goal"]], axis=-1)
 
 
 def main() -> None:
@@ -52,7 +57,7 @@ def main() -> None:
     torch.set_num_threads(1)
 
     demos = read_demos(args.demos)
-    x = np.concatenate([np.concatenate([d.obs["observation"], d.obs["desired_goal"]], 1) for d in demos])
+    x = np.concatenate([features(d.obs) for d in demos])
     y = np.concatenate([d.actions for d in demos])
     mu, sd = x.mean(0), x.std(0) + 1e-3
     net = fit((x - mu) / sd, y, args.iters, args.hidden, args.seed)
@@ -62,8 +67,7 @@ def main() -> None:
     horizon = env.unwrapped.horizon
 
     def act(obs: dict[str, np.ndarray]) -> np.ndarray:
-        feats = (np.concatenate([obs["observation"], obs["desired_goal"]]) - mu) / sd
-        return net(torch.as_tensor(feats, dtype=torch.float32)).detach().numpy().clip(-1.0, 1.0)
+        return net(torch.as_tensor((features(obs) - mu) / sd, dtype=torch.float32)).detach().numpy().clip(-1.0, 1.0)
 
     out = {"demos": args.demos, "env": args.env, "n_demos": len(demos), "noisy_demos": sum(d.noisy for d in demos),
            "fit_mse": mse, "action_mean_abs": float(np.abs(y).mean())}
