@@ -27,6 +27,13 @@ class EnvEntry:
     name: str
     env_id: str
     entry_point: str
+    #: std of the Gaussian noise a default ``pear collect`` adds to every expert action: where one
+    #: deterministic start meets a deterministic expert, plain collection writes one trajectory N times
+    demo_noise: float = 0.0
+
+    def standard_noise(self) -> tuple[float, float]:
+        """(noisy_share, noise_std) of the env's default demo collection: noise on every attempt, or none."""
+        return (1.0, self.demo_noise) if self.demo_noise else (0.0, 0.0)
 
 
 _ENTRIES = [
@@ -35,7 +42,7 @@ _ENTRIES = [
     EnvEntry("bin", "pear/Bin-v0", "pear.envs.fetch:BinEnv"),
     EnvEntry("hollow", "pear/Hollow-v0", "pear.envs.fetch:HollowEnv"),
     EnvEntry("rope", "pear/Rope-v1", "pear.envs.rope:AnchoredRopeEnv"),
-    EnvEntry("kitchen", "pear/Kitchen-v1", "pear.envs.kitchen:TaskKitchenEnv"),
+    EnvEntry("kitchen", "pear/Kitchen-v1", "pear.envs.kitchen:TaskKitchenEnv", demo_noise=0.05),
     # the harder versions: a free rope and a kitchen whose goal is the whole state, from perturbed starts
     EnvEntry("rope-v0", "pear/Rope-v0", "pear.envs.rope:RopeEnv"),
     EnvEntry("kitchen-v0", "pear/Kitchen-v0", "pear.envs.kitchen:KitchenEnv"),

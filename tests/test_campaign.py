@@ -36,10 +36,10 @@ def test_every_job_resolves(path):
 
 def test_the_paper_table_suite_is_three_seeds_of_both_pear_variants_on_every_env():
     """Every env, rope and kitchen in both versions: 6 x 2 x 3 jobs, then the 2 harder versions' 2 x 2 x 3; the
-    authors' kitchen trains from its varied demos."""
+    authors' kitchen trains from its standard (varied) demos."""
     entries = suite_entries(load_suite(ROOT / "suites" / "paper-table.toml"))
     assert len(entries) == 48 and [e["name"] for e in entries[:2]] == ["pear-irl-kitchen-s0", "pear-bc-kitchen-s0"]
-    assert {e["demos"] for e in entries if e["env"] == "kitchen"} == {"kitchen_varied"}
+    assert {e["demos"] for e in entries if e["env"] == "kitchen"} == {"kitchen"}
     assert {e["env"] for e in entries} == {"maze", "pick", "bin", "hollow", "rope", "kitchen", "rope-v0", "kitchen-v0"}
 
 
@@ -52,3 +52,17 @@ def test_the_wrapper_refuses_an_unknown_suite_before_any_work():
     bad = subprocess.run(["bash", str(ROOT / "scripts" / "campaign.sh"), "nonsense"], capture_output=True, text=True,
                          cwd=ROOT, env={"PATH": "/usr/bin:/bin"})
     assert bad.returncode == 2 and bad.stderr.startswith("error: unknown suite nonsense (choose: ablations, baselines")
+
+
+def test_the_kitchen_s_standard_demos_are_varied_and_plain_ones_take_an_explicit_zero():
+    """One deterministic start and a deterministic expert: a suite's default kitchen collection adds the
+    env's action noise (through `pear collect`'s default), and a table asking for plain demos says 0."""
+    from pear.envs import resolve as resolve_env
+    from pear.workflows.suites import demo_prepare
+
+    assert resolve_env("kitchen").standard_noise() == (1.0, 0.05)
+    assert resolve_env("kitchen-v0").standard_noise() == resolve_env("pick").standard_noise() == (0.0, 0.0)
+    assert "--noisy-share" not in demo_prepare({}, "kitchen", Path("data")).args
+    suite = load_suite(ROOT / "suites" / "paper-table-attempts.toml")
+    args = demo_prepare(suite, "kitchen_identical", Path("data")).args
+    assert args[args.index("--noisy-share") + 1:args.index("--noise-std") + 2] == ("0.0", "--noise-std", "0.0")

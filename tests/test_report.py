@@ -131,6 +131,20 @@ def test_runs_on_noisy_demos_are_a_variant_and_the_demo_files_path_is_not(tmp_pa
     assert rows == {"pear-irl": 2, "pear-irl+noisy_share=0.25,std=0.3": 1}
 
 
+def test_kitchen_runs_on_its_standard_noisy_demos_are_the_preset_and_plain_demos_are_the_variant(tmp_path):
+    """The kitchen's standard collection puts noise on every attempt (one start would repeat one demo): runs
+    on it pool with the preset's seeds under the paper's number; runs on plain demos are `noisy_share=0`."""
+    for seed, args in ((0, {"noisy_share": 1.0, "noise_std": 0.05}), (1, {"noisy_share": 1.0, "noise_std": 0.05}),
+                       (2, {})):
+        make_run(tmp_path / "runs", "kitchen", "pear-bc", seed, [0.1, 0.2])
+        run_dir = tmp_path / "runs" / f"kitchen-pear-bc-s{seed}"
+        (run_dir / "env.json").write_text(json.dumps({"env": "kitchen", "env_id": "pear/Kitchen-v1", "env_kwargs": {}}))
+        (run_dir / "demos.json").write_text(json.dumps({"episodes": 100, "env_args": {"env_name": "kitchen", **args}}))
+    rows = {r["algo"]: r for r in summary(find_runs([tmp_path / "runs"]))}
+    assert {a: r["n"] for a, r in rows.items()} == {"pear-bc": 2, "pear-bc+noisy_share=0": 1}
+    assert rows["pear-bc"]["paper"] is not None
+
+
 def test_another_presets_runs_are_a_variant_with_the_papers_number(tmp_path):
     """A `--preset paper` run is never pooled with the cpu preset's seeds; its row still has the paper's number."""
     make_run(tmp_path / "runs", "pick", "pear-irl", 0, [0.1, 0.2])

@@ -98,7 +98,7 @@ class CollectResult:
 def collect(env_name: str, episodes: int, out: str | Path, *, seed: int = 0, split: str = "train",
             keep_failed: bool = False, resume: bool = False, overwrite: bool = False,
             env_kwargs: dict[str, Any] | None = None, max_attempts: int | None = None,
-            noisy_share: float = 0.0, noise_std: float = 0.0,
+            noisy_share: float | None = None, noise_std: float | None = None,
             progress: Callable[[int, int], None] | None = None) -> CollectResult:
     """Collect ``episodes`` expert demos (successful ones only unless ``keep_failed``) into ``out``.
 
@@ -107,7 +107,8 @@ def collect(env_name: str, episodes: int, out: str | Path, *, seed: int = 0, spl
     each committed attempt. A split has :data:`~pear.splits.SPLIT_SIZE` configurations and each gets at most
     one demo, so ``episodes`` is at most that: more would only repeat scenes. ``noisy_share``: the share of
     attempts (drawn from the seed, so a resumed collection draws the same) whose actions get Gaussian noise
-    of std ``noise_std``, for demo sets with sub-optimal episodes (those that still succeed are kept).
+    of std ``noise_std``, for demo sets with sub-optimal episodes (those that still succeed are kept);
+    neither given is the env's standard collection (``EnvEntry.standard_noise``).
     """
     if not 1 <= episodes <= SPLIT_SIZE:
         raise UsageError(f"--episodes must be in [1, {SPLIT_SIZE}]: a split has {SPLIT_SIZE} configurations and "
@@ -118,6 +119,8 @@ def collect(env_name: str, episodes: int, out: str | Path, *, seed: int = 0, spl
         raise UsageError(f"--seed must be a non-negative integer, got {seed!r}")
     if max_attempts is not None and max_attempts < 1:
         raise UsageError(f"--max-attempts must be at least 1, got {max_attempts}")
+    noisy_share, noise_std = pear.envs.resolve(env_name).standard_noise() if noisy_share is None and noise_std is None \
+        else (noisy_share or 0.0, noise_std or 0.0)
     if not 0.0 <= noisy_share <= 1.0 or noise_std < 0.0 or (noisy_share > 0) != (noise_std > 0):
         raise UsageError(f"--noisy-share must be in [0, 1] and --noise-std > 0 with it (both or neither); "
                          f"got {noisy_share} and {noise_std}")

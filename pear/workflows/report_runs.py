@@ -90,7 +90,7 @@ def load_run(path: str | Path) -> Run:
             raise DataError(f"{path / PROVENANCE}: not a provenance record (a JSON object with a starts list)")
         prov = [s for s in starts["starts"] if isinstance(s, dict)]
     cfg["env"] = recorded_env(path, str(cfg.get("env")))
-    label = algo_label(cfg, cfg_file, demo_diffs(path))
+    label = algo_label(cfg, cfg_file, demo_diffs(path, cfg["env"]))
     return Run(path, env_label(path, cfg["env"]), label, seed, rows, prov)
 
 
@@ -141,10 +141,10 @@ NOT_VARIANT = frozenset({"seed", "demos", "threads", "bf16", "eval_every", "eval
                          "final_eval_episodes", "snapshots", "eval_async"})
 
 
-def demo_diffs(path: Path) -> list[str]:
-    """How the run's demos differ from a plain expert collection (``noisy_share=0.25,std=0.3``), read from
-    its ``demos.json``; [] without one. The file's path is no variant: the same demos lie elsewhere on
-    another machine."""
+def demo_diffs(path: Path, env: str) -> list[str]:
+    """How the run's demos differ from the env's standard collection (``noisy_share=0.25,std=0.3``; on the
+    kitchen, whose standard demos are noisy, plain ones are ``noisy_share=0``), read from its ``demos.json``;
+    [] without one. The file's path is no variant: the same demos lie elsewhere on another machine."""
     demos_file = path / DEMOS_FILE
     if not demos_file.exists():
         return []
@@ -152,10 +152,17 @@ def demo_diffs(path: Path) -> list[str]:
     args = args.get("env_args") if isinstance(args, dict) else None
     if not isinstance(args, dict):
         raise DataError(f"{demos_file}: no env_args object (the demo file's collection settings)")
+    from pear.envs import resolve
     from pear.learn.config import spelled
 
-    share = args.get("noisy_share")
-    return [f"noisy_share={spelled(share)},std={spelled(args.get('noise_std'))}"] if share else []
+    try:
+        standard = resolve(env).standard_noise()
+    except UsageError:  # an env this install does not have: plain collection is its standard
+        standard = (0.0, 0.0)
+    share, std = args.get("noisy_share") or 0.0, args.get("noise_std") or 0.0
+    if (share, std if share else 0.0) == standard:
+        return []
+    return [f"noisy_share={spelled(share)},std={spelled(std)}" if share else "noisy_share=0"]
 
 
 def algo_label(cfg: dict[str, Any], source: Path | str = CONFIG, extra: Iterable[str] = ()) -> str:

@@ -18,7 +18,8 @@ A suite file names its jobs and the demo files they read::
     noisy_share = 0.25
     noise_std = 0.3
 
-A demo file no ``[demos.*]`` table names is ``pear collect --env ENV --episodes 100 --seed 0``. Each job
+A demo file no ``[demos.*]`` table names is ``pear collect --env ENV --episodes 100 --seed 0``, the env's
+standard collection (on the kitchen, noise on every expert action: its one start would repeat one demo). Each job
 collects its demo file first if it is missing, under a lock beside the file, so the first job of a suite
 that needs it makes it, once, on whichever machine runs it first (the data folder must be shared, as
 the run folders are).
@@ -104,8 +105,9 @@ def demo_prepare(suite: dict[str, Any], demos: str, data: Path) -> Prepare:
     path = data / f"{demos}_demos.h5"
     args = ["-m", "pear_cli", "collect", "--env", str(opts["env"]), "--episodes", str(opts["episodes"]),
             "--seed", str(opts["seed"]), "--out", str(path)]
-    if "noisy_share" in opts:
-        args += ["--noisy-share", str(opts["noisy_share"]), "--noise-std", str(opts.get("noise_std", 0.3))]
+    if "noisy_share" in opts:  # noisy_share = 0 is plain demos, also where the env's standard collection has noise
+        share = opts["noisy_share"]
+        args += ["--noisy-share", str(share), "--noise-std", str(opts.get("noise_std", 0.3 if share else 0.0))]
     for k, v in opts.get("set", {}).items():
         args += ["--set", _set_text(k, v)]
     return Prepare(str(path), tuple(args))
