@@ -8,6 +8,9 @@ act, each reported as success rate and as the share of segments whose subgoal th
 - ``expert-subgoals``: the high level replaced by the expert's own trajectory on the same configuration
   (segment k's subgoal is the achieved goal the expert had after (k+1)·c steps, the subgoals a fixed
   window of c would cut from its demo): the trained low level alone, given subgoals it can reach.
+- ``goal-subgoals``: the high level replaced by the episode's own goal (every segment's subgoal is the
+  desired goal, what a single-segment relabeler teaches the high level to propose): the trained low level
+  sent straight to the goal, against ``agent``, whose intermediate subgoals it must hit on the way.
 - ``expert-low`` (pick and rope, whose experts act toward any goal): the low level replaced by the expert
   acting toward the proposed subgoal: the trained high level alone.
 - ``expert``: the expert alone (its success on these configurations, the ceiling of imitation).
@@ -32,6 +35,8 @@ from pear.experts import make_expert
 from pear.learn.evaluation import rollout
 from pear.learn.trainer import load_run
 
+#: the modes that replace one level of the trained pair
+SWAPS = ("expert-subgoals", "goal-subgoals", "expert-low")
 #: tasks (every version) whose expert reaches whatever goal it is given, so it can stand in for the low level
 GOAL_FOLLOWING = ("pick", "rope")
 
@@ -76,6 +81,9 @@ def swap(agent, env, name: str, mode: str, split: str, env_kwargs: dict[str, Any
             state["k"] += 1
             return agent.to_unit(ags[min(state["k"] * c, len(ags) - 1)], state["obs"]["achieved_goal"])
         agent.high.act = high
+    if mode == "goal-subgoals":
+        agent.high.act = lambda obs, goal, deterministic: agent.to_unit(state["obs"]["desired_goal"],
+                                                                         state["obs"]["achieved_goal"])
     if mode == "expert-low":
         def low(obs, subgoal, deterministic):
             expert = state["expert"]
@@ -94,7 +102,7 @@ def measure(run: str, mode: str, split: str, episodes: int) -> dict[str, Any]:
     name = pear.envs.resolve(cfg.env).name
     if mode == "expert-low" and pear.envs.family(name) not in GOAL_FOLLOWING:
         return {"mode": mode, "skipped": f"the {name} expert does not act toward an arbitrary subgoal"}
-    state = swap(agent, env, name, mode, split, trainer.env_kwargs) if mode in ("expert-subgoals", "expert-low") else {}
+    state = swap(agent, env, name, mode, split, trainer.env_kwargs) if mode in SWAPS else {}
     succ, reach, failed = [], [], []
     for index in range(episodes):
         if mode == "expert":
