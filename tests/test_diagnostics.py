@@ -1,4 +1,5 @@
-"""The level-swap diagnostic replaces the level it names and leaves the other one alone."""
+"""The diagnostics read a trained run as they say: the level swap replaces the level it names and leaves
+the other alone; the critic's reach profile inverts the relabeler's threshold."""
 
 from __future__ import annotations
 
@@ -6,32 +7,41 @@ import importlib.util
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from pear.learn.evaluation import rollout
 from pear.learn.presets import resolve
+from pear.learn.relabel import reach_threshold
 from pear.learn.trainer import Trainer
 
 from pointmass import ENV, write_demos
 
 SMALL = {"steps": 150, "eval_every": 150, "eval_episodes": 2, "eval_train_episodes": 1, "final_eval_episodes": 2,
-         "repopulate_every": 150, "hidden": (16, 16), "batch_size": 16, "updates_per_episode": 1, "n_demos": 4}
+         "repopulate_every": 150, "hidden": (16, 16), "batch_size": 16, "updates_per_episode": 1, "n_demos": 4,
+         "relabel_reach": 5, "relabel_window": -1}
 
 
-def _level_swap():
-    path = Path(__file__).resolve().parents[1] / "diagnostics" / "level_swap.py"
-    spec = importlib.util.spec_from_file_location("level_swap", path)
+def _diagnostic(name: str):
+    path = Path(__file__).resolve().parents[1] / "diagnostics" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
-def test_goal_subgoals_sends_the_trained_low_level_to_the_episodes_goal(tmp_path):
-    level_swap = _level_swap()
-    cfg = resolve("pear-irl", ENV, "cpu", {**SMALL, "demos": str(write_demos(tmp_path / "pm.h5", 6))})
-    trainer = Trainer(cfg, tmp_path / "run")
+@pytest.fixture(scope="module")
+def run(tmp_path_factory) -> tuple[Trainer, Path]:
+    tmp = tmp_path_factory.mktemp("diag")
+    cfg = resolve("pear-irl", ENV, "cpu", {**SMALL, "demos": str(write_demos(tmp / "pm.h5", 6))})
+    trainer = Trainer(cfg, tmp / "run")
     trainer.run()
+    return trainer, tmp / "run"
+
+
+def test_goal_subgoals_sends_the_trained_low_level_to_the_episodes_goal(run):
+    trainer, _ = run
     env, agent = trainer.eval_env, trainer.agent
-    state = level_swap.swap(agent, env, ENV, "goal-subgoals", "test", {})
+    state = _diagnostic("level_swap").swap(agent, env, ENV, "goal-subgoals", "test", {})
     assert "act" in vars(agent.high) and "act" not in vars(agent.low)  # only the high level is replaced
     for index in range(3):
         goal = env.reset(options={"split": "test", "index": index})[0]["desired_goal"]
@@ -41,3 +51,26 @@ def test_goal_subgoals_sends_the_trained_low_level_to_the_episodes_goal(tmp_path
         assert len(subgoals) >= 1
         named = np.clip(goal, agent.spec.goal_low, agent.spec.goal_high)  # as near as a proposal can name it
         np.testing.assert_allclose(subgoals, np.broadcast_to(named, subgoals.shape), atol=1e-5)
+
+
+def test_steps_of_inverts_the_reach_threshold():
+    steps_of = _diagnostic("critic_reach").steps_of
+    k = np.array([1.0, 5.0, 20.0, 60.0])
+    np.testing.assert_allclose(steps_of(reach_threshold(k, 0.98), 0.98), k, rtol=1e-9)
+    assert steps_of(-1 / (1 - 0.98) - 1.0, 0.98) > 1e3  # at or below the floor: out of any reach
+
+
+def test_reach_profile_counts_every_start_state_and_matches_the_relabelers_scores(run):
+    trainer, folder = run
+    critic_reach = _diagnostic("critic_reach")
+    out = critic_reach.reach_profile(str(folder), ahead=4)
+    demos = trainer.agent.demos
+    assert out["relabel_reach"] == 5 and [r["k"] for r in out["rows"]] == [1, 2, 3, 4]
+    assert out["rows"][0]["n"] == sum(len(d) - 1 for d in demos)  # every start state has a next state
+    assert out["rows"][3]["n"] == sum(max(len(d) - 4, 0) for d in demos)
+    requests = [(d, i, np.array([i + 1])) for d, demo in enumerate(demos) for i in range(len(demo) - 1)]
+    k_hat = critic_reach.steps_of(np.concatenate(trainer.agent.subgoal_scorer()(requests)), trainer.cfg.sac.gamma)
+    assert out["rows"][0]["k_hat_median"] == round(float(np.median(k_hat)), 2)
+    share = out["next_state_out_of_reach"]
+    assert share["share"] == round(float(np.mean(k_hat > 5)), 3)
+    assert sum(share["per_tenth_of_demo"]) == int(np.sum(k_hat > 5))
