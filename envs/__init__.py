@@ -159,6 +159,7 @@ def describe(name: str) -> dict:
             "observation_shape": list(spaces["observation"].shape), "goal_shape": list(spaces["desired_goal"].shape),
             "action_shape": list(env.action_space.shape), "delta": float(env.delta), "c": int(env.c),
             "horizon": int(env.horizon), "n_substeps": int(env.n_substeps), "task": env.task,
+            "demo_noise": entry.demo_noise,
         }
     finally:
         env.close()

@@ -39,10 +39,11 @@ def collect(
     noisy_share: Optional[float] = typer.Option(None, "--noisy-share", min=0.0, max=1.0,
                                                 help="Share of the attempts whose expert actions get Gaussian noise "
                                                 "(varied or sub-optimal demos; those that still succeed are kept) "
-                                                "\\[default: 1 on kitchen, whose one start would repeat one demo; else 0]."),
+                                                "\\[default: 1 on an env whose `pear envs` lists a demo noise (one whose single "
+                                                "start would repeat one demo); else 0]."),
     noise_std: Optional[float] = typer.Option(None, "--noise-std", min=0.0,
                                               help="Std of that noise, in action units (actions lie in \\[-1, 1]); "
-                                              "needed with --noisy-share \\[default: 0.05 on kitchen; else 0]."),
+                                              "needed with --noisy-share \\[default: the env's demo noise in `pear envs`]."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON (no progress bar)."),
     formats: str = typer.Option("hdf5", "--format", help="Comma-separated: hdf5 (always written: the crash-safe "
                                 "primary), lerobot (FILE_lerobot/), minari; exports are made once collection is done "
