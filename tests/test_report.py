@@ -76,9 +76,9 @@ def test_table_has_train_success_paper_number_and_minutes(tmp_path):
     assert wide[0].startswith("| env | pear-irl: test mean") and "pear-bc: test mean" in wide[0]
     assert wide[2] == "| maze | – | – | – | – | 0.60 (0.50–0.70) ×2 | 0.80 | 0.57 | 12.5 |"
     assert wide[3] == "| bin | 0.60 (0.50–0.70) ×2 | 0.80 | 0.79 † | 12.5 | – | – | – | – |"
-    narrow = table_algo_by_env([row, dict(row, env="maze", algo="bc", n=1, paper=None)]).splitlines()
+    narrow = table_algo_by_env([row, dict(row, env="maze", algo="bc", n=1, paper=None, paper_protocol="test")]).splitlines()
     assert narrow[0] == "| algo | maze | bin |"
-    assert narrow[2] == "| pear-irl | – | 0.60 (0.50–0.70) ×2 [0.79 †] |"
+    assert narrow[2] == "| pear-irl | – | 0.60 (0.50–0.70) ×2; train 0.80 [0.79 †] |"  # bin: the paper's is train
     assert narrow[3] == "| bc | 0.60 ×1 | – |"
 
 

@@ -176,7 +176,8 @@ def table_by_env(rows: list[dict[str, Any]]) -> str:
 
 def table_algo_by_env(rows: list[dict[str, Any]]) -> str:
     """The comparison layout, narrow enough for many algorithms: one line per algorithm, one column per
-    env, each cell the test mean (min–max) over n seeds and the paper's number in brackets (†: train)."""
+    env, each cell the test mean (min–max) over n seeds and the paper's number in brackets (†: train); on
+    an env whose paper number is train success, also the train mean, the like-for-like figure."""
     algos, envs, cell = _grid(rows)
     lines = ["| algo | " + " | ".join(envs) + " |", "|---|" + "---|" * len(envs)]
     for a in algos:
@@ -187,7 +188,8 @@ def table_algo_by_env(rows: list[dict[str, Any]]) -> str:
                 parts.append("–")
                 continue
             paper = "" if r.get("paper") is None else f" [{_paper_text(r)}]"
-            parts.append(f"{spread(r)}{paper}")
+            train = f"; train {_num(r.get('train_mean'))}" if r.get("paper_protocol") == "train" else ""
+            parts.append(f"{spread(r)}{train}{paper}")
         lines.append(f"| {a} | " + " | ".join(parts) + " |")
     return "\n".join(lines) + "\n"
 
