@@ -39,8 +39,8 @@ def collect(
     noisy_share: Optional[float] = typer.Option(None, "--noisy-share", min=0.0, max=1.0,
                                                 help="Share of the attempts whose expert actions get Gaussian noise "
                                                 "(varied or sub-optimal demos; those that still succeed are kept) "
-                                                "\\[default: 1 on an env whose `pear envs` lists a demo noise (one whose single "
-                                                "start would repeat one demo); else 0]."),
+                                                "\\[default: 1 on an env whose `pear envs` lists a demo noise "
+                                                "(one whose single start would repeat one demo); else 0]."),
     noise_std: Optional[float] = typer.Option(None, "--noise-std", min=0.0,
                                               help="Std of that noise, in action units (actions lie in \\[-1, 1]); "
                                               "needed with --noisy-share \\[default: the env's demo noise in `pear envs`]."),
