@@ -2,8 +2,8 @@
 
 For every demo state s_i of a run's demos and each later state s_{i+k} (k = 1..K), the relabeler's own
 score (``HierarchicalAgent.subgoal_scorer``: min twin Q_L(s_i, ag(s_{i+k}), a)) read as steps of reach
-under rewards of -1 per step, k_hat = log(1 + (1 - gamma) Q) / log(gamma), the inverse of
-``pear.learn.relabel.reach_threshold``. A critic whose k_hat grows faster than k cuts demos finer; with
+under rewards of -1 per step, k_hat = log(1 + (1 - gamma) Q) / log(gamma)
+(``pear.learn.relabel.reach_steps``, the inverse of its ``reach_threshold``). A critic whose k_hat grows faster than k cuts demos finer; with
 ``relabel_reach`` R the relabeler cuts before the first k whose k_hat exceeds R. Where the very next state
 is already out of reach (k = 1), the profile also says where in the demos those states lie (share per
 tenth of the demo) and how far the achieved goal moves in that step against the other steps. Usage:
@@ -19,13 +19,8 @@ import json
 import numpy as np
 import torch
 
+from pear.learn.relabel import reach_steps
 from pear.learn.trainer import load_run
-
-
-def steps_of(q: np.ndarray, gamma: float) -> np.ndarray:
-    """The steps k a critic value q means under -1 per step (inf where q is at or below -1/(1-gamma))."""
-    inside = np.clip(1.0 + (1.0 - gamma) * np.asarray(q, np.float64), 1e-12, None)
-    return np.log(inside) / np.log(gamma)
 
 
 def reach_profile(run: str, ahead: int) -> dict:
@@ -38,7 +33,7 @@ def reach_profile(run: str, ahead: int) -> dict:
     score_many = agent.subgoal_scorer()
     requests = [(d, i, np.arange(i + 1, min(len(demo), i + 1 + ahead)))
                 for d, demo in enumerate(agent.demos) for i in range(len(demo) - 1)]
-    k_hat = [steps_of(q, cfg.sac.gamma) for q in score_many(requests)]
+    k_hat = [reach_steps(q, cfg.sac.gamma) for q in score_many(requests)]
     reach = cfg.relabel.reach
     rows = []
     for k in range(1, ahead + 1):

@@ -11,7 +11,7 @@ import pytest
 
 from pear.learn.evaluation import rollout
 from pear.learn.presets import resolve
-from pear.learn.relabel import reach_threshold
+from pear.learn.relabel import reach_steps, reach_threshold
 from pear.learn.trainer import Trainer
 
 from pointmass import ENV, write_demos
@@ -53,11 +53,10 @@ def test_goal_subgoals_sends_the_trained_low_level_to_the_episodes_goal(run):
         np.testing.assert_allclose(subgoals, np.broadcast_to(named, subgoals.shape), atol=1e-5)
 
 
-def test_steps_of_inverts_the_reach_threshold():
-    steps_of = _diagnostic("critic_reach").steps_of
+def test_reach_steps_inverts_the_reach_threshold():
     k = np.array([1.0, 5.0, 20.0, 60.0])
-    np.testing.assert_allclose(steps_of(reach_threshold(k, 0.98), 0.98), k, rtol=1e-9)
-    assert steps_of(-1 / (1 - 0.98) - 1.0, 0.98) > 1e3  # at or below the floor: out of any reach
+    np.testing.assert_allclose(reach_steps(reach_threshold(k, 0.98), 0.98), k, rtol=1e-9)
+    assert reach_steps(-1 / (1 - 0.98) - 1.0, 0.98) > 1e3  # at or below the floor: out of any reach
 
 
 def test_reach_profile_counts_every_start_state_and_matches_the_relabelers_scores(run):
@@ -69,7 +68,7 @@ def test_reach_profile_counts_every_start_state_and_matches_the_relabelers_score
     assert out["rows"][0]["n"] == sum(len(d) - 1 for d in demos)  # every start state has a next state
     assert out["rows"][3]["n"] == sum(max(len(d) - 4, 0) for d in demos)
     requests = [(d, i, np.array([i + 1])) for d, demo in enumerate(demos) for i in range(len(demo) - 1)]
-    k_hat = critic_reach.steps_of(np.concatenate(trainer.agent.subgoal_scorer()(requests)), trainer.cfg.sac.gamma)
+    k_hat = reach_steps(np.concatenate(trainer.agent.subgoal_scorer()(requests)), trainer.cfg.sac.gamma)
     assert out["rows"][0]["k_hat_median"] == round(float(np.median(k_hat)), 2)
     share = out["next_state_out_of_reach"]
     assert share["share"] == round(float(np.mean(k_hat > 5)), 3)

@@ -19,7 +19,7 @@ Switches of SPEC §4 and where they live:
 - the action in the score (paper: a_i = pi_L(s_{i-1}, s_i); code: pi_L(s_init, s_i)) is chosen by the
   caller that builds ``score`` (see ``pear.learn.agents.HierarchicalAgent.subgoal_scorer``);
 - a threshold in steps: :func:`reach_threshold` turns "reachable within k steps" into the raw critic value
-  it means under rewards of -1 per step.
+  it means under rewards of -1 per step (:func:`reach_steps` reads a critic value back as steps).
 
 Every cut is a :class:`Segments`: the subgoal indices and why each segment ended (the threshold fired, the
 window cap was hit, or the demo ended), whose :meth:`Segments.stats` are what training logs per re-population.
@@ -83,6 +83,13 @@ def reach_threshold(steps: float, gamma: float) -> float:
     """The raw critic value of a subgoal ``steps`` steps away under rewards of -1 per step and discount
     ``gamma``: -(1 - gamma^k) / (1 - gamma). A candidate scored below it is expected to take longer."""
     return -(1.0 - gamma ** steps) / (1.0 - gamma)
+
+
+def reach_steps(q: np.ndarray, gamma: float) -> np.ndarray:
+    """The inverse of :func:`reach_threshold`: the steps a critic value q means under -1 per step and
+    discount ``gamma`` (very large where q is at or below the floor -1/(1-gamma))."""
+    inside = np.clip(1.0 + (1.0 - gamma) * np.asarray(q, np.float64), 1e-12, None)
+    return np.log(inside) / np.log(gamma)
 
 
 @dataclass
