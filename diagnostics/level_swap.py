@@ -10,8 +10,8 @@ act, each reported as success rate and as the share of segments whose subgoal th
   window of c would cut from its demo): the trained low level alone, given subgoals it can reach.
 - ``goal-subgoals``: the high level replaced by the episode's own goal (every segment's subgoal is the
   desired goal, clipped to the subgoal box as any proposal is; what a single-segment relabeler teaches
-  the high level to propose): the trained low level
-  sent straight to the goal, against ``agent``, whose intermediate subgoals it must hit on the way.
+  the high level to propose): the trained low level sent straight to the goal, against ``agent``, whose
+  intermediate subgoals it must hit on the way.
 - ``expert-low`` (pick and rope, whose experts act toward any goal): the low level replaced by the expert
   acting toward the proposed subgoal: the trained high level alone.
 - ``expert``: the expert alone (its success on these configurations, the ceiling of imitation).
