@@ -136,6 +136,26 @@ def test_resume_after_interruption_equals_uninterrupted(algo, over, demos, tmp_p
     assert len(starts) == 2 and "finished" not in starts[0] and starts[1]["cpu_seconds"] > 0
 
 
+def test_resume_takes_another_thread_count_but_no_other_change(demos, tmp_path):
+    """The thread count is a property of the machine a run continues on, like its device; a changed
+    training setting would make the folder two runs in one."""
+    cfg = _cfg("pear-irl", demos, steps=450)
+
+    def killer(step, row):
+        if row is None and step > 200:
+            raise _Kill
+    with pytest.raises(_Kill):
+        Trainer(cfg, tmp_path / "cut").run(killer)
+    with pytest.raises(UsageError, match="started with another config"):
+        Trainer(_cfg("pear-irl", demos, steps=450, batch_size=16), tmp_path / "cut").resume()
+    t = Trainer(_cfg("pear-irl", demos, steps=450, threads=2), tmp_path / "cut")
+    assert t.resume()
+    assert t.run()[-1]["final"]
+    starts = json.loads((tmp_path / "cut" / PROVENANCE).read_text())["starts"]
+    assert [s["machine"]["torch_threads"] for s in starts] == [1, 2]
+    assert json.loads((tmp_path / "cut" / "config.json").read_text())["threads"] == 2
+
+
 def test_run_folder_records_revision_versions_and_machine(demos, tmp_path):
     import pear.learn.provenance as prov
     Trainer(_cfg("pear-bc", demos, threads=1), tmp_path / "run").run()

@@ -158,7 +158,9 @@ class Trainer:
         write_metrics(self.out / METRICS, self.metrics[:-1] if self.pending_eval else self.metrics)
 
     def resume(self) -> bool:
-        """Load the run folder's checkpoint if there is one (config must match); False otherwise."""
+        """Load the run folder's checkpoint if there is one (config must match, but for ``threads``: like
+        the device, the thread count moves rounding only, and provenance records each start's); False
+        otherwise."""
         path = self.out / CHECKPOINT
         if not path.exists():
             return False
@@ -168,6 +170,7 @@ class Trainer:
             started = TrainConfig.from_dict(state["config"])
         except (KeyError, TypeError, UsageError) as exc:
             raise DataError(f"{path}: no readable config in the checkpoint ({exc})") from None
+        started.threads = self.cfg.threads
         if json.loads(started.to_json()) != json.loads(self.cfg.to_json()):
             raise UsageError(f"{self.out} was started with another config; use a new --out or the same options")
         self.load_checkpoint(state, path)
