@@ -1,7 +1,9 @@
-"""Every algorithm trains on every registered environment at smoke size, so that no preset rots on a real
-env: a hundred-odd env steps with tiny networks, a checkpoint written and loaded back, finite losses; an
-algorithm that cannot run on an env says so in one line. Each preset's own mechanism has its focused test
-elsewhere (test_train, test_hac, test_primitives, test_relabel)."""
+"""Every algorithm's preset resolves on every registered environment (or is refused in one line), and
+trains there at smoke size so that no preset rots on a real env: a hundred-odd env steps with tiny networks,
+a checkpoint written and loaded back, finite losses. Training covers PEAR-IRL and PEAR-BC on every env and
+every other algorithm on two envs of different tasks, in rotation, so every env trains several kinds of
+agent (the whole product, 128 runs, would take most of the suite's time for little more coverage). Each
+preset's own mechanism has its focused test elsewhere (test_train, test_hac, test_primitives, test_relabel)."""
 
 from __future__ import annotations
 
@@ -34,14 +36,39 @@ def _needs_demos(algo: str) -> bool:
     return values.get("il", "irl") != "none" or values.get("relabel", "adaptive") != "none"
 
 
+def _trained_pairs() -> list[tuple[str, str]]:
+    pairs = [(algo, env) for algo in ("pear-irl", "pear-bc") for env in ENVS]
+    others = [algo for algo in ALGOS if algo not in ("pear-irl", "pear-bc")]
+    for i, algo in enumerate(others):
+        tasks: list[str] = []
+        for env in (ENVS[(i + 3 * j) % len(ENVS)] for j in range(len(ENVS))):  # steps of 3: every env, mixed
+            if len(tasks) < 2 and pear.envs.family(env) not in ALGOS[algo].not_on + tuple(tasks):
+                tasks.append(pear.envs.family(env))
+                pairs.append((algo, env))
+    return pairs
+
+
 @pytest.mark.parametrize("env", ENVS)
 @pytest.mark.parametrize("algo", list(ALGOS))
-def test_every_algorithm_trains_on_every_env(algo, env, demo_files, tmp_path):
-    over = {**SMOKE, "demos": demo_files[env] if _needs_demos(algo) else ""}
+def test_every_algorithm_resolves_on_every_env_or_says_why_not(algo, env):
+    over = {**SMOKE, "demos": "demos.h5" if _needs_demos(algo) else ""}
     if pear.envs.family(env) in ALGOS[algo].not_on:
         with pytest.raises(UsageError, match=f"{algo} does not run on {env}"):
             resolve(algo, env, "cpu", over)
-        return
+    else:
+        cfg = resolve(algo, env, "cpu", over)
+        assert cfg.algo == algo and cfg.env == env and cfg.steps == 100
+
+
+def test_the_trained_pairs_cover_every_algorithm_and_env():
+    pairs = _trained_pairs()
+    assert {a for a, _ in pairs} == set(ALGOS) and {e for _, e in pairs} == set(ENVS)
+    assert all(sum(e == env for _, e in pairs) >= 4 for env in ENVS)
+
+
+@pytest.mark.parametrize("algo, env", _trained_pairs())
+def test_algorithms_train_on_real_envs(algo, env, demo_files, tmp_path):
+    over = {**SMOKE, "demos": demo_files[env] if _needs_demos(algo) else ""}
     rows = Trainer(resolve(algo, env, "cpu", over), tmp_path / "run").run()
     last = rows[-1]
     assert last["final"] and last["env_steps"] >= 100 and 0.0 <= last["test_success"] <= 1.0

@@ -31,9 +31,9 @@ episodes = 2
 NAMES = ["pear-bc-pick-tiny-s0", "pear-bc-pick-tiny-s1"]
 
 
-def sweep(*args: str, cwd: Path, check: bool = True) -> subprocess.CompletedProcess:
+def sweep(*args: str, cwd: Path, check: bool = True, env: dict[str, str] = ENV) -> subprocess.CompletedProcess:
     proc = subprocess.run([sys.executable, "-m", "pear_cli", "sweep", *args], capture_output=True, text=True,
-                          env=ENV, cwd=cwd, timeout=300)
+                          env=env, cwd=cwd, timeout=300)
     if check:
         assert proc.returncode == 0, proc.stderr[-3000:]
     return proc

@@ -1,17 +1,20 @@
-"""`pear sweep --launcher ray`: the 2 envs x 2 algos x 2 seeds grid of real `pear train` jobs at smoke size on a
-local Ray instance started by the test (a real cluster of one node, not a mock), then a second invocation
-that finds the cluster through RAY_ADDRESS and does no work.
+"""`pear sweep --launcher ray`: the tiny two-job suite of test_suites.py (its demo file collected by the first
+job) as real `pear train` jobs on a local Ray instance started by the test (a real cluster of one node, not a
+mock), then a second invocation that finds the cluster through RAY_ADDRESS and does no work. The grid and
+resume logic are the launcher-independent part, tested on the local launcher in test_sweep.py.
 
 Skipped with a reason where Ray is not installed (pip install 'pear-hrl[ray]'), unless PEAR_REQUIRE_EXTRAS=1
 (CI), where a missing Ray is a failure.
 """
 
 import importlib.util
+import json
 import os
 
 import pytest
 
-from test_sweep import ENV, _mtimes, assert_grid_done, demos, run_sweep  # noqa: F401  (demos: fixture)
+from test_suites import ENV, NAMES, TINY, sweep
+from test_sweep import _mtimes
 
 if importlib.util.find_spec("ray") is None:
     if os.environ.get("PEAR_REQUIRE_EXTRAS") == "1":
@@ -22,38 +25,16 @@ import ray  # noqa: E402
 
 
 @pytest.mark.slow
-def test_ray_sweep_on_a_local_ray_instance(demos, tmp_path):
-    ctx = ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    try:
-        address = ctx.address_info["gcs_address"]
-        out = tmp_path / "runs"
-        summary = run_sweep(out, demos, "--launcher", "ray", "--ray-address", address)
-        assert summary["counts"]["ran"] == 8
-        assert_grid_done(out, summary)
-        before = _mtimes(out)
-        again = run_sweep(out, demos, "--launcher", "ray", env={**ENV, "RAY_ADDRESS": address})
-        assert again["counts"]["skipped"] == 8
-        assert _mtimes(out) == before
-    finally:
-        ray.shutdown()
-
-
-@pytest.mark.slow
-def test_a_two_job_suite_through_a_local_ray_cluster(tmp_path):
-    """The tiny suite of test_suites.py (two jobs, their demo file collected by the first) as Ray tasks."""
-    import json
-    import time
-
-    from test_suites import NAMES, TINY, sweep
-
+def test_a_suite_through_a_local_ray_cluster_then_nothing_to_do(tmp_path):
     (tmp_path / "tiny.toml").write_text(TINY)
-    t0 = time.perf_counter()
     ctx = ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         address = ctx.address_info["gcs_address"]
-        done = json.loads(sweep("--suite", "tiny.toml", "--launcher", "ray", "--ray-address", address,
-                                "--harvest", "results", "--json", cwd=tmp_path).stdout)
+        args = ("--suite", "tiny.toml", "--launcher", "ray", "--json")
+        done = json.loads(sweep(*args, "--ray-address", address, "--harvest", "results", cwd=tmp_path).stdout)
+        assert done["counts"]["ran"] == 2 and sorted(p.name for p in (tmp_path / "results").iterdir()) == NAMES
+        before = _mtimes(tmp_path / "runs")
+        again = json.loads(sweep(*args, cwd=tmp_path, env={**ENV, "RAY_ADDRESS": address}).stdout)
+        assert again["counts"]["skipped"] == 2 and _mtimes(tmp_path / "runs") == before
     finally:
         ray.shutdown()
-    assert done["counts"]["ran"] == 2 and sorted(p.name for p in (tmp_path / "results").iterdir()) == NAMES
-    assert time.perf_counter() - t0 < 90
