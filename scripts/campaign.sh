@@ -31,13 +31,18 @@ THREADS=${THREADS:-$(( JOBS >= 2 ? 1 : 2 ))}
 [ -x "$WT/.venv/bin/pear" ] || (cd "$WT" && bash scripts/install.sh --no-demo)
 cd "$WT"
 
+revision_of() {  # the commit a gathered run was made at (another campaign of this suite may have made it)
+  .venv/bin/python -c 'import json, sys; print(json.load(open(sys.argv[1]))["starts"][0]["git"]["revision"][:12])' \
+    "$1/provenance.json" 2> /dev/null || echo "${REV:0:12}"
+}
+
 commit_new() {  # every gathered run not yet in git, one commit each (serialised with the other campaigns)
   for dir in "$MAIN/results/$SUITE"/*/; do
     [ -d "$dir" ] || continue
     local path="results/$SUITE/$(basename "$dir")"
     git -C "$MAIN" ls-files --error-unmatch "$path/metrics.jsonl" > /dev/null 2>&1 && continue
     flock "$MAIN/.git/campaign.lock" sh -c 'git -C "$1" add "$2" && git -C "$1" commit -q -m "$3" -- "$2"' _ \
-      "$MAIN" "$path" "results: $path (campaign at ${REV:0:12})" && echo "$(basename "$dir"): committed" \
+      "$MAIN" "$path" "results: $path (campaign at $(revision_of "$dir"))" && echo "$(basename "$dir"): committed" \
       || echo "$(basename "$dir"): not committed yet (git busy); the next round retries" >&2
   done
 }
