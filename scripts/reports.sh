@@ -11,7 +11,7 @@ declare -A RUNS=(
   [ablations]="$(echo results/paper-table/pear-{irl,bc}-{maze,pick}-s* results/baselines/{rpl,hac,bc,flat}-{maze,pick}-s*) results/ablations"
   [paper-preset]="$(echo results/paper-table/pear-{irl,bc}-pick-s*) results/paper-preset results/preset-pairs"
   [diagnostics]="results/diagnostics/cpu-preset results/diagnostics/maze results/diagnostics/pick"
-  [relabel-modes]="$(echo results/paper-table/pear-{irl,bc}-{maze,pick,bin,hollow}-s*) results/relabel-modes"
+  [relabel-modes]="$(echo results/paper-table/pear-{irl,bc}-{maze,pick,bin,hollow,rope,kitchen}-s*) results/relabel-modes"
 )
 names=("$@")
 [ ${#names[@]} -gt 0 ] || names=(paper-table baselines ablations paper-preset diagnostics relabel-modes)
