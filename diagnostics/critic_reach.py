@@ -2,8 +2,8 @@
 
 For every demo state s_i of a run's demos and each later state s_{i+k} (k = 1..K), the relabeler's own
 score (``HierarchicalAgent.subgoal_scorer``: min twin Q_L(s_i, ag(s_{i+k}), a)) read as steps of reach
-under rewards of -1 per step, k_hat = log(1 + (1 - gamma) Q) / log(gamma)
-(``pear.learn.relabel.reach_steps``, the inverse of its ``reach_threshold``). A critic whose k_hat grows faster than k cuts demos finer; with
+under rewards of -1 per step, k_hat = log(1 + (1 - gamma) Q) / log(gamma) (``pear.learn.relabel.reach_steps``,
+the inverse of its ``reach_threshold``). A critic whose k_hat grows faster than k cuts demos finer; with
 ``relabel_reach`` R the relabeler cuts before the first k whose k_hat exceeds R. Where the very next state
 is already out of reach (k = 1), the profile also says where in the demos those states lie (share per
 tenth of the demo) and how far the achieved goal moves in that step against the other steps. Usage:

@@ -36,9 +36,12 @@ def _needs_demos(algo: str) -> bool:
     return values.get("il", "irl") != "none" or values.get("relabel", "adaptive") != "none"
 
 
+EVERY_ENV = ("pear-irl", "pear-bc")  # the product's own algorithms train on every env
+
+
 def _trained_pairs() -> list[tuple[str, str]]:
-    pairs = [(algo, env) for algo in ("pear-irl", "pear-bc") for env in ENVS]
-    others = [algo for algo in ALGOS if algo not in ("pear-irl", "pear-bc")]
+    pairs = [(algo, env) for algo in EVERY_ENV for env in ENVS]
+    others = [algo for algo in ALGOS if algo not in EVERY_ENV]
     for i, algo in enumerate(others):
         tasks: list[str] = []
         for env in (ENVS[(i + 3 * j) % len(ENVS)] for j in range(len(ENVS))):  # steps of 3: every env, mixed

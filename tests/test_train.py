@@ -115,16 +115,21 @@ class _Kill(Exception):
     pass
 
 
+def _cut(cfg, out: Path) -> None:
+    """Run ``cfg`` into ``out`` and die in the middle of the episodes after the second checkpoint."""
+    def killer(step, row):
+        if row is None and step > 200:
+            raise _Kill
+    with pytest.raises(_Kill):
+        Trainer(cfg, out).run(killer)
+
+
 @pytest.mark.parametrize("algo,over", [("pear-bc", {}), ("pear-irl", {}), ("pear-irl", {"actor_avg": 0.05})])
 def test_resume_after_interruption_equals_uninterrupted(algo, over, demos, tmp_path):
     cfg = _cfg(algo, demos, steps=450, **over)
     full = Trainer(cfg, tmp_path / "full").run()
 
-    def killer(step, row):  # die in the middle of the episodes after the second checkpoint
-        if row is None and step > 200:
-            raise _Kill
-    with pytest.raises(_Kill):
-        Trainer(cfg, tmp_path / "cut").run(killer)
+    _cut(cfg, tmp_path / "cut")
     state = torch.load(tmp_path / "cut" / CHECKPOINT, weights_only=False)
     # cut while the second row's evaluation ran in its child: resume evaluates it again
     assert len(state["metrics"]) == 2 and state["counters"]["pending_eval"]
@@ -139,13 +144,7 @@ def test_resume_after_interruption_equals_uninterrupted(algo, over, demos, tmp_p
 def test_resume_takes_another_thread_count_but_no_other_change(demos, tmp_path):
     """The thread count is a property of the machine a run continues on, like its device; a changed
     training setting would make the folder two runs in one."""
-    cfg = _cfg("pear-irl", demos, steps=450)
-
-    def killer(step, row):
-        if row is None and step > 200:
-            raise _Kill
-    with pytest.raises(_Kill):
-        Trainer(cfg, tmp_path / "cut").run(killer)
+    _cut(_cfg("pear-irl", demos, steps=450), tmp_path / "cut")
     with pytest.raises(UsageError, match="started with another config"):
         Trainer(_cfg("pear-irl", demos, steps=450, batch_size=16), tmp_path / "cut").resume()
     t = Trainer(_cfg("pear-irl", demos, steps=450, threads=2), tmp_path / "cut")
