@@ -16,10 +16,10 @@ from pear.learn.trainer import Trainer
 from pear_cli.app import run as cli
 
 from pointmass import ENV, write_demos
+from smoke import smoke
 
-SMALL = {"steps": 300, "eval_every": 150, "eval_episodes": 2, "eval_train_episodes": 2, "final_eval_episodes": 2,
-         "repopulate_every": 100, "hidden": (32, 32), "batch_size": 32, "updates_per_episode": 2, "n_demos": 8,
-         "eval_async": False}
+SMALL = smoke(eval_episodes=2, final_eval_episodes=2, repopulate_every=100, updates_per_episode=2,
+              eval_async=False)
 STAT_KEYS = {"env_steps", "demos", "subgoals_mean", "subgoals_min", "subgoals_max", "segment_mean", "ended_threshold",
              "ended_cap", "ended_end", "demo0_subgoals"}
 

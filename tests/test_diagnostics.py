@@ -15,10 +15,10 @@ from pear.learn.relabel import reach_steps, reach_threshold
 from pear.learn.trainer import Trainer
 
 from pointmass import ENV, write_demos
+from smoke import TINY, smoke
 
-SMALL = {"steps": 150, "eval_every": 150, "eval_episodes": 2, "eval_train_episodes": 1, "final_eval_episodes": 2,
-         "repopulate_every": 150, "hidden": (16, 16), "batch_size": 16, "updates_per_episode": 1, "n_demos": 4,
-         "relabel_reach": 5, "relabel_window": -1}
+SMALL = smoke(TINY, steps=150, eval_every=150, repopulate_every=150, updates_per_episode=1,
+              relabel_reach=5, relabel_window=-1)
 
 
 def _diagnostic(name: str):

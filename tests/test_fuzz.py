@@ -35,15 +35,14 @@ from pear.learn.config import FIELDS
 from pear_cli.app import run
 
 from pointmass import ENV, write_demos
+from smoke import TINY, as_sets, smoke
 
 #: the exit codes of pear/errors.py
 CODES = {0, 1, 2, 3, 4}
 SCALE = int(os.environ.get("PEAR_FUZZ_EXAMPLES", "1"))
 #: a run of a few seconds on the point mass
-SMALL = {"steps": 40, "eval_every": 20, "eval_episodes": 2, "eval_train_episodes": 1, "final_eval_episodes": 2,
-         "repopulate_every": 20, "hidden": "16,16", "batch_size": 16, "updates_per_episode": 2, "n_demos": 4,
-         "buffer_size": 2000}
-SMALL_SETS = [x for k, v in SMALL.items() for x in ("--set", f"{k}={v}")]
+SMALL = smoke(TINY, buffer_size=2000)
+SMALL_SETS = as_sets(SMALL)
 RECORD = os.environ.get("PEAR_FUZZ_RECORD")
 #: cases run per test, and exit codes per command, for the summary at the end of the module
 COUNTS: dict[str, int] = {}

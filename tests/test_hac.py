@@ -12,9 +12,9 @@ from pear.learn.evaluation import rollout
 from pear.learn.trainer import Trainer
 
 from pointmass import ENV, strip_timing
+from smoke import smoke
 
-SMALL = {"steps": 300, "eval_every": 150, "eval_episodes": 4, "eval_train_episodes": 2, "final_eval_episodes": 4,
-         "hidden": (32, 32), "batch_size": 32, "updates_per_episode": 3}
+SMALL = smoke(repopulate_every=None, n_demos=None)
 
 
 def _trainer(tmp_path, **over) -> Trainer:

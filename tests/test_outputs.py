@@ -27,10 +27,10 @@ from pear.outputs import OutputLock, atomic_output, check_output, lock_path, rem
 from pear_cli.app import run
 
 from pointmass import ENV, write_demos
+from smoke import TINY, as_sets
 
-SMALL = {"steps": 40, "eval_every": 20, "eval_episodes": 2, "eval_train_episodes": 1, "final_eval_episodes": 2,
-         "repopulate_every": 20, "hidden": "16,16", "batch_size": 16, "updates_per_episode": 2, "n_demos": 4}
-SETS = [x for k, v in SMALL.items() for x in ("--set", f"{k}={v}")]
+SMALL = TINY
+SETS = as_sets(SMALL)
 ROOT = os.geteuid() == 0
 TESTS = str(Path(__file__).parent)
 

@@ -15,6 +15,8 @@ from pear.learn.evaluation import evaluate
 from pear.learn.trainer import Trainer
 from pear_cli.app import run as cli
 
+from smoke import smoke
+
 #: how close a go-to must bring the gripper to its target (m)
 TOL = 0.01
 
@@ -163,8 +165,7 @@ def test_kitchen_primitives_move_the_end_effector_turn_the_wrist_and_work_the_fi
     assert base.robot_qpos()[7:].sum() > 0.07
 
 
-SMALL = {"steps": 300, "eval_every": 150, "eval_episodes": 3, "eval_train_episodes": 2, "final_eval_episodes": 3,
-         "hidden": (32, 32), "batch_size": 32, "updates_per_episode": 3}
+SMALL = smoke(eval_episodes=3, final_eval_episodes=3, repopulate_every=None, n_demos=None)
 
 
 def test_raps_trains_and_evaluates_on_the_underlying_test_split(tmp_path):

@@ -17,9 +17,9 @@ from pear.learn.run_folder import SNAPSHOTS, list_snapshots, load_snapshot
 from pear.learn.trainer import Trainer
 
 from pointmass import ENV, strip_timing, write_demos
+from smoke import smoke
 
-SMALL = {"steps": 300, "eval_every": 100, "eval_episodes": 4, "eval_train_episodes": 1, "final_eval_episodes": 4,
-         "repopulate_every": 150, "hidden": (32, 32), "batch_size": 32, "updates_per_episode": 3, "n_demos": 8}
+SMALL = smoke(eval_every=100, eval_train_episodes=1)
 X = np.random.default_rng(0).standard_normal((7, 3))
 G = np.random.default_rng(1).standard_normal((7, 2))
 

@@ -26,9 +26,9 @@ from pear.learn.trainer import Trainer
 from pear_cli.app import run as cli
 
 from pointmass import ENV, strip_timing, write_demos
+from smoke import SMOKE, as_sets
 
-SMALL = {"steps": 300, "eval_every": 150, "eval_episodes": 4, "eval_train_episodes": 2, "final_eval_episodes": 4,
-         "repopulate_every": 150, "hidden": (32, 32), "batch_size": 32, "updates_per_episode": 3, "n_demos": 8}
+SMALL = SMOKE
 
 
 @pytest.fixture(scope="module")
@@ -203,14 +203,10 @@ def test_failed_evaluation_child_stops_the_run(demos, tmp_path):
     assert trainer._eval_job is None
 
 
-def _sets(over: dict) -> list[str]:
-    return [f"--set={k}={','.join(map(str, v)) if isinstance(v, tuple) else v}" for k, v in over.items()]
-
-
 @pytest.mark.parametrize("algo", ["pear-bc", "pear-irl"])
 def test_cli_train_eval_relabel(algo, demos, tmp_path):
     run = tmp_path / "run"
-    argv = ["train", "--algo", algo, "--env", ENV, "--demos", str(demos), "--out", str(run), "--json", *_sets(SMALL)]
+    argv = ["train", "--algo", algo, "--env", ENV, "--demos", str(demos), "--out", str(run), "--json", *as_sets(SMALL)]
     assert cli(argv) == 0
     rows = [json.loads(line) for line in (run / METRICS).read_text().splitlines()]
     assert rows[-1]["env_steps"] == 300
@@ -241,7 +237,7 @@ def test_resume_after_kill_9_equals_uninterrupted(demos, tmp_path):
     full = Trainer(_cfg("pear-bc", demos, **over), tmp_path / "full").run()
     run = tmp_path / "killed"
     argv = [sys.executable, "-m", "pear_cli", "train", "--algo", "pear-bc", "--env", ENV, "--demos", str(demos),
-            "--out", str(run), "--json", *_sets(over)]
+            "--out", str(run), "--json", *as_sets(over)]
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent), "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
@@ -448,7 +444,7 @@ def test_device_cpu_is_todays_run_and_cuda_without_a_gpu_is_a_usage_error(demos,
     """--device cpu trains exactly what the default did; asking for CUDA where torch sees none is one line,
     exit 2, before any work (train, eval, relabel, bench update)."""
     argv = lambda out, *extra: ["train", "--algo", "pear-bc", "--env", ENV, "--demos", str(demos), "--out", str(out),
-                                "--json", *_sets(SMALL), *extra]
+                                "--json", *as_sets(SMALL), *extra]
     assert cli(argv(tmp_path / "default")) == 0 and cli(argv(tmp_path / "cpu", "--device", "cpu")) == 0
     rows = lambda out: strip_timing([json.loads(x) for x in (out / METRICS).read_text().splitlines()])
     assert rows(tmp_path / "default") == rows(tmp_path / "cpu")
@@ -494,7 +490,7 @@ def test_tensorboard_gets_the_metrics_rows_scalars(demos, tmp_path):
 
     run, board = tmp_path / "run", tmp_path / "tb"
     assert cli(["train", "--algo", "pear-irl", "--env", ENV, "--demos", str(demos), "--out", str(run), "--json",
-                "--tensorboard", str(board), *_sets(SMALL)]) == 0
+                "--tensorboard", str(board), *as_sets(SMALL)]) == 0
     rows = [json.loads(line) for line in (run / METRICS).read_text().splitlines()]
     acc = EventAccumulator(str(board))
     acc.Reload()
@@ -512,5 +508,5 @@ def test_tensorboard_without_the_package_is_one_line(demos, tmp_path, monkeypatc
     monkeypatch.setattr(builtins, "__import__", lambda name, *a, **kw: (_ for _ in ()).throw(ImportError(name))
                         if name.startswith("torch.utils.tensorboard") else real(name, *a, **kw))
     assert cli(["train", "--algo", "pear-bc", "--env", ENV, "--demos", str(demos), "--out", str(tmp_path / "r"),
-                "--tensorboard", str(tmp_path / "tb"), *_sets(SMALL)]) == 2
+                "--tensorboard", str(tmp_path / "tb"), *as_sets(SMALL)]) == 2
     assert capsys.readouterr().err.strip() == "error: --tensorboard needs TensorBoard: pip install 'pear-hrl[tensorboard]'"

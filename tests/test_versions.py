@@ -18,8 +18,10 @@ from pear.learn.trainer import Trainer
 from pear.workflows.report_runs import load_run
 from pear_cli.app import run as cli
 
-SMALL = {"steps": 50, "eval_every": 50, "eval_episodes": 1, "eval_train_episodes": 1, "final_eval_episodes": 1,
-         "hidden": (16, 16), "batch_size": 16, "updates_per_episode": 1, "demos": ""}
+from smoke import TINY, smoke
+
+SMALL = smoke(TINY, steps=50, eval_every=50, eval_episodes=1, final_eval_episodes=1, updates_per_episode=1,
+              repopulate_every=None, n_demos=None, demos="")
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 
 
