@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from pear.learn.config import spelled
+
 SMOKE = {"steps": 300, "eval_every": 150, "eval_episodes": 4, "eval_train_episodes": 2, "final_eval_episodes": 4,
          "repopulate_every": 150, "hidden": (32, 32), "batch_size": 32, "updates_per_episode": 3, "n_demos": 8}
 TINY = {"steps": 40, "eval_every": 20, "eval_episodes": 2, "eval_train_episodes": 1, "final_eval_episodes": 2,
@@ -16,4 +18,4 @@ def smoke(base: dict = SMOKE, **changes) -> dict:
 
 def as_sets(over: dict) -> list[str]:
     """The same settings as `pear train` / `pear sweep` options: ``--set=key=value`` each."""
-    return [f"--set={k}={','.join(map(str, v)) if isinstance(v, tuple) else v}" for k, v in over.items()]
+    return [f"--set={k}={spelled(v)}" for k, v in over.items()]
