@@ -3,7 +3,7 @@
 # preset as it developed, on pick and on the maze and its observation variants, and the diagnostics that
 # chose its values. Each line of the RUNS list is `algo env demo-file seed results-path [extra pear-train
 # arguments]`; every run before a preset change carries the --set values of the preset it ran under
-# ($PREV_GAIL, $PREV_AVG, $PREV_AUG below). They ran from many revisions of the code; a run made again now
+# ($PREV_GAIL, $PREV_AVG, $PREV_AUG, and $PREV_CUT on every one). They ran from many revisions of the code; a run made again now
 # gives the current code's numbers. results/diagnostics/names.tsv maps their earlier names to these paths.
 # The paper table is scripts/campaign.sh's, not this list.
 set -euo pipefail
@@ -25,6 +25,8 @@ PREV_GAIL="--set norm_inputs=all --set gan_beta1=0.9 --set expert_fraction=0.125
 PREV_AVG="--set actor_avg=0"
 # the maze runs made before the cpu preset's eight-fold layout augmentation (augment=dihedral, results/README.md)
 PREV_AUG="--set augment=none"
+# every run here: the cut before the cpu preset's one segment per demo (adaptive under a window cap of c)
+PREV_CUT="--set relabel=adaptive"
 # algo env demo-file seed run-name [extra pear-train arguments]
 while read -r algo env demo seed name extra; do
   [ -n "$algo" ] || continue
@@ -32,7 +34,7 @@ while read -r algo env demo seed name extra; do
   if [ -f "$out/checkpoint.pt" ]; then resume=--resume; else resume=; fi
   # shellcheck disable=SC2086  # $extra holds several words
   /usr/bin/time -f "$name: %e s" $PEAR train --algo "$algo" --env "$env" --seed "$seed" --preset cpu \
-      --demos "data/${demo}_demos.h5" --out "$out" $resume $extra < /dev/null
+      --demos "data/${demo}_demos.h5" --out "$out" $PREV_CUT $resume $extra < /dev/null
   mkdir -p "results/$name"
   cp "$out/metrics.jsonl" "$out/config.json" "$out/env.json" "results/$name/"
 done <<RUNS

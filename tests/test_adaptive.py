@@ -18,8 +18,9 @@ from pear_cli.app import run as cli
 from pointmass import ENV, write_demos
 from smoke import smoke
 
+# the adaptive relabeler (the cpu preset's PEAR cuts each demo into one segment)
 SMALL = smoke(eval_episodes=2, final_eval_episodes=2, repopulate_every=100, updates_per_episode=2,
-              eval_async=False)
+              eval_async=False, relabel="adaptive")
 STAT_KEYS = {"env_steps", "demos", "subgoals_mean", "subgoals_min", "subgoals_max", "segment_mean", "ended_threshold",
              "ended_cap", "ended_end", "demo0_subgoals"}
 
@@ -86,15 +87,24 @@ def test_single_and_fixed_modes_build_once(demos, tmp_path, mode, ends):
 
 
 def test_the_modes_resolve_and_the_thresholds_are_range_checked():
-    assert resolve("pear-irl", "pick", "cpu", {"relabel": "single"}).relabel.mode == "single"
+    # the cpu preset cuts PEAR's demos into one segment each, the paper preset adaptively; the baselines keep
+    # their own rule under both
+    for algo in ("pear-irl", "pear-bc", "pear-irl-no-margin", "pear-bc-no-margin"):
+        assert resolve(algo, "pick", "cpu").relabel.mode == "single"
+        assert resolve(algo, "pick", "paper").relabel.mode == "adaptive"
+    assert [resolve(a, "maze", "cpu").relabel.mode for a in ("pear-rpl", "rpl", "hier")] == ["fixed", "fixed", "none"]
+    assert resolve("pear-irl", "pick", "cpu", {"relabel": "adaptive"}).relabel.mode == "adaptive"
     assert resolve("pear-irl", "pick", "cpu", {"relabel_reach": 7}).relabel.reach == 7
-    for bad in ({"q_thresh": 101}, {"q_thresh": -1}, {"relabel_normalize": False, "q_thresh": 1},
-                {"relabel_normalize": False, "q_thresh": -51}, {"relabel_reach": -1}, {"relabel": "adaptve"},
+    adaptive = {"relabel": "adaptive"}
+    for bad in ({**adaptive, "q_thresh": 101}, {**adaptive, "q_thresh": -1},
+                {**adaptive, "relabel_normalize": False, "q_thresh": 1},
+                {**adaptive, "relabel_normalize": False, "q_thresh": -51}, {"relabel_reach": -1}, {"relabel": "adaptve"},
                 {"relabel_window": -2}):
         with pytest.raises(UsageError, match="bad value"):
             resolve("pear-irl", "pick", "cpu", bad)
     # a raw threshold at gamma 0.98 lies in [-50, 0]; the window-cap and the reach fields are not thresholds
-    assert resolve("pear-irl", "pick", "cpu", {"relabel_normalize": False, "q_thresh": -50}).relabel.q_thresh == -50
+    raw = {**adaptive, "relabel_normalize": False, "q_thresh": -50}
+    assert resolve("pear-irl", "pick", "cpu", raw).relabel.q_thresh == -50
 
 
 def test_relabel_prints_the_statistics_and_takes_relabel_settings(demos, tmp_path, capsys):

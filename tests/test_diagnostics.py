@@ -18,7 +18,7 @@ from pointmass import ENV, write_demos
 from smoke import TINY, smoke
 
 SMALL = smoke(TINY, steps=150, eval_every=150, repopulate_every=150, updates_per_episode=1,
-              relabel_reach=5, relabel_window=-1)
+              relabel="adaptive", relabel_reach=5, relabel_window=-1)
 
 
 def _diagnostic(name: str):

@@ -188,7 +188,7 @@ def test_subgoal_picture_over_training_from_snapshots(tmp_path):
     subprocess.run(py + ["train", "--algo", "pear-bc", "--env", "pick", "--steps", "150", "--demos", str(demos),
                          "--out", str(run_dir), "--set", "eval_every=50", "--set", "eval_episodes=1",
                          "--set", "eval_train_episodes=1", "--set", "final_eval_episodes=1",
-                         "--set", "updates_per_episode=2", "--set", "hidden=64,64"],
+                         "--set", "updates_per_episode=2", "--set", "hidden=64,64", "--set", "relabel=adaptive"],
                    check=True, capture_output=True, env=env)
     snapshots = sorted(p.name for p in (run_dir / "snapshots").iterdir())
     assert len(snapshots) == 4 and snapshots[0] == "step_00000000.pt"  # steps 0, 50, 100 and the final row
@@ -198,7 +198,8 @@ def test_subgoal_picture_over_training_from_snapshots(tmp_path):
     steps = [int(p.name[5:13]) for p in sorted((run_dir / "snapshots").iterdir())]
     assert [p["env_steps"] for p in pic["panels"]] == steps[1:]  # first after 0, middle, last
     for panel in pic["panels"]:
-        assert len(panel["subgoals"]) == 7 and all(len(s) == 3 for s in panel["subgoals"])  # 49 steps / c = 7
+        # 49 steps / c = 7 (the window cap of c fires before the threshold)
+        assert len(panel["subgoals"]) == 7 and all(len(s) == 3 for s in panel["subgoals"])
         assert isinstance(panel["success"], bool) and panel["source"].endswith(".pt")
     import matplotlib.image
 

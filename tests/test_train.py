@@ -271,7 +271,7 @@ def test_checkpoint_load_reproduces_policy(demos, tmp_path):
 def test_subgoal_scorer_matches_direct_critic_calls(demos, tmp_path, action):
     """The batched scorer gives the critic's values on
     the directly built inputs, and the lockstep, per-demo and per-candidate relabelers agree."""
-    trainer = Trainer(_cfg("pear-irl", demos, steps=150, relabel_action=action, q_thresh=-2.0,
+    trainer = Trainer(_cfg("pear-irl", demos, steps=150, relabel="adaptive", relabel_action=action, q_thresh=-2.0,
                            relabel_normalize=False), tmp_path / "r")
     trainer.run()
     agent, low = trainer.agent, trainer.agent.low

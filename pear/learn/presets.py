@@ -67,10 +67,16 @@ CPU_ENV_IL: dict[tuple[str, str], dict[str, Any]] = {
 }
 
 
-def preset_values(preset: str, env: str, il: str, builds_once: bool) -> dict[str, Any]:
+#: the cpu preset per algorithm, over CPU_ENV_IL: PEAR cuts each demo into one segment (why: docs/learning.md,
+#: "Presets"); the no-margin ablations follow it, so that they differ from PEAR in the margin term alone
+CPU_ALGO: dict[str, dict[str, Any]] = {
+    algo: {"relabel": "single"} for algo in ("pear-irl", "pear-bc", "pear-irl-no-margin", "pear-bc-no-margin")}
+
+
+def preset_values(preset: str, algo: str, env: str, il: str, builds_once: bool) -> dict[str, Any]:
     """The values a preset sets on one env: its own (PRESETS), then the paper's per-env ones (all of them for
-    ``paper``; only p and Q_thresh for ``cpu``, which then adds CPU_ENV and CPU_ENV_IL). An algorithm that
-    builds D_g once (``builds_once``) keeps p = 0."""
+    ``paper``; only p and Q_thresh for ``cpu``, which then adds CPU_ENV, CPU_ENV_IL and CPU_ALGO). An
+    algorithm that builds D_g once (``builds_once``) keeps p = 0."""
     values = dict(PRESETS[preset])
     paper = dict(PAPER_ENV.get(family(env), {}))
     if preset == "cpu":
@@ -81,6 +87,7 @@ def preset_values(preset: str, env: str, il: str, builds_once: bool) -> dict[str
     if preset == "cpu":
         values.update(CPU_ENV.get(env, {}))
         values.update(CPU_ENV_IL.get((env, il), {}))
+        values.update(CPU_ALGO.get(algo, {}))
     return values
 
 
@@ -98,7 +105,7 @@ def resolve(algo: str, env: str, preset: str = "cpu", overrides: dict[str, Any] 
     algo_values = ALGOS[algo].values
     il = overrides.get("il", algo_values.get("il", TrainConfig().imitation.term))
     values: dict[str, Any] = {"algo": algo, "env": env, "preset": preset, **algo_values}
-    values.update(preset_values(preset, env, il, builds_once=algo_values.get("repopulate_every") == 0))
+    values.update(preset_values(preset, algo, env, il, builds_once=algo_values.get("repopulate_every") == 0))
     values.update(overrides)
     if values.get("bf16") == "auto":
         values["bf16"] = bf16_native(torch.device(device))
