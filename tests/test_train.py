@@ -124,7 +124,8 @@ def _cut(cfg, out: Path) -> None:
         Trainer(cfg, out).run(killer)
 
 
-@pytest.mark.parametrize("algo,over", [("pear-bc", {}), ("pear-irl", {}), ("pear-irl", {"actor_avg": 0.05})])
+@pytest.mark.parametrize("algo,over", [("pear-bc", {}), ("pear-irl", {"relabel": "adaptive"}),
+                                       ("pear-irl", {"actor_avg": 0.05})])
 def test_resume_after_interruption_equals_uninterrupted(algo, over, demos, tmp_path):
     cfg = _cfg(algo, demos, steps=450, **over)
     full = Trainer(cfg, tmp_path / "full").run()
@@ -219,8 +220,8 @@ def test_cli_train_eval_relabel(algo, demos, tmp_path):
     assert cli(argv + ["--resume"]) == 0
     # load the checkpoint into a fresh process-like state and evaluate
     assert cli(["eval", "--run", str(run), "--episodes", "5", "--json"]) == 0
-    out = tmp_path / "dg.h5"
-    assert cli(["relabel", "--run", str(run), "--demos", str(demos), "--out", str(out)]) == 0
+    out = tmp_path / "dg.h5"  # the run cut one segment per demo (the cpu preset); its critic cuts adaptively
+    assert cli(["relabel", "--run", str(run), "--demos", str(demos), "--out", str(out), "--set", "relabel=adaptive"]) == 0
     with h5py.File(out) as f:
         relabel = json.loads(f.attrs["relabel"])
         assert relabel["env_steps"] == 300 and relabel["relabel"] == "adaptive"
