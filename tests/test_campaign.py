@@ -2,6 +2,7 @@
 hours into a campaign; scripts/campaign.sh, the wrapper that commits a suite's runs, refuses an unknown one."""
 from __future__ import annotations
 
+import json
 import subprocess
 from pathlib import Path
 
@@ -32,6 +33,25 @@ def test_every_job_resolves(path):
         assert cfg.env == e["env"] and cfg.algo == e["algo"]
         assert e["demos"] == e["env"] or e["demos"] in suite.get("demos", {}), e["demos"]
     assert len({e["name"] for e in entries}) == len(entries)
+
+
+@pytest.mark.parametrize("path", SUITES, ids=lambda p: p.stem)
+def test_every_committed_run_is_what_its_job_resolves_to_now(path):
+    """A preset change must not leave a suite describing runs it no longer makes: a job's committed run
+    (results/SUITE/NAME) and the job resolved today differ in no field that names a variant."""
+    from pear.workflows.report_runs import algo_label, recorded_env
+
+    ran = 0
+    for e in suite_entries(load_suite(path)):
+        run = ROOT / "results" / path.stem / e["name"]
+        if not (run / "config.json").exists():
+            continue
+        cfg = json.loads((run / "config.json").read_text())
+        cfg["env"] = recorded_env(run, cfg["env"])  # a run made before its env's versions: the v0 it ran
+        job = resolve(e["algo"], e["env"], e["preset"], {**parse_sets(e["sets"]), "seed": e["seed"]})
+        assert algo_label(cfg, run) == algo_label(job.flat()), e["name"]
+        ran += 1
+    assert ran or not (ROOT / "results" / path.stem).exists()
 
 
 def test_the_paper_table_suite_is_three_seeds_of_both_pear_variants_on_every_env():
