@@ -24,8 +24,8 @@ class Algo:
 _OFF = {"margin": False}
 #: every algorithm of the paper (SPEC §5); each entry must train end to end (tests/test_train.py)
 ALGOS: dict[str, Algo] = {
-    # the cpu preset cuts PEAR's demos into one segment each instead (presets.CPU_ALGO)
-    "pear-irl": Algo("PEAR: adaptive relabeling re-populated every p steps, GAIL at both levels, margin term",
+    "pear-irl": Algo("PEAR: adaptive relabeling re-populated every p steps (the cpu preset: one segment per demo), "
+                     "GAIL at both levels, margin term",
                      {"levels": 2, "il": "irl", "relabel": "adaptive", "margin": True}),
     "pear-bc": Algo("PEAR with behaviour cloning at both levels instead of GAIL",
                     {"levels": 2, "il": "bc", "relabel": "adaptive", "margin": True}),
