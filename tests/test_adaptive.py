@@ -77,7 +77,7 @@ def test_a_threshold_in_steps_fires_on_a_critic_that_knows_the_steps(demos, tmp_
 
 @pytest.mark.parametrize("mode,ends", [("single", {"end"}), ("fixed", {"cap", "end"})])
 def test_single_and_fixed_modes_build_once(demos, tmp_path, mode, ends):
-    rows = _trainer(demos, tmp_path / mode, relabel=mode, window=4).run()
+    rows = _trainer(demos, tmp_path / mode, relabel=mode, **({"window": 4} if mode == "fixed" else {})).run()
     entries = [e for r in rows for e in r.get("relabel", [])]
     assert len(entries) == 1 and entries[0]["env_steps"] == 0
     if mode == "single":
@@ -93,9 +93,16 @@ def test_the_modes_resolve_and_the_thresholds_are_range_checked():
         assert resolve(algo, "pick", "cpu").relabel.mode == "single"
         assert resolve(algo, "pick", "paper").relabel.mode == "adaptive"
     assert [resolve(a, "maze", "cpu").relabel.mode for a in ("pear-rpl", "rpl", "hier")] == ["fixed", "fixed", "none"]
-    assert resolve("pear-irl", "pick", "cpu", {"relabel": "adaptive"}).relabel.mode == "adaptive"
-    assert resolve("pear-irl", "pick", "cpu", {"relabel_reach": 7}).relabel.reach == 7
     adaptive = {"relabel": "adaptive"}
+    assert resolve("pear-irl", "pick", "cpu", {**adaptive, "relabel_reach": 7}).relabel.reach == 7
+    # a field the resolved mode ignores, set by hand, is refused with the switch that would read it
+    for key, value, mode in (("relabel_reach", 7, "adaptive"), ("q_thresh", 5, "adaptive"), ("window", 3, "fixed")):
+        with pytest.raises(UsageError, match=f"^{key} applies to relabel={mode} only; this config cuts "
+                                             rf"relabel=single \(add --set relabel={mode}\)$"):
+            resolve("pear-irl", "pick", "cpu", {key: value})
+    with pytest.raises(UsageError, match="relabel_window applies to relabel=adaptive only"):
+        resolve("rpl", "pick", "cpu", {"relabel_window": -1})
+    assert resolve("rpl", "pick", "cpu", {"window": 3}).relabel.window == 3
     for bad in ({**adaptive, "q_thresh": 101}, {**adaptive, "q_thresh": -1},
                 {**adaptive, "relabel_normalize": False, "q_thresh": 1},
                 {**adaptive, "relabel_normalize": False, "q_thresh": -51}, {"relabel_reach": -1}, {"relabel": "adaptve"},
@@ -121,6 +128,8 @@ def test_relabel_prints_the_statistics_and_takes_relabel_settings(demos, tmp_pat
     assert set(STAT_KEYS) - {"env_steps", "demo0_subgoals"} <= set(reach)
     assert cli([*argv, "--out", str(tmp_path / "c.h5"), "--set", "psi=1"]) == 2
     assert "relabel fields only" in capsys.readouterr().err
+    assert cli([*argv, "--out", str(tmp_path / "d.h5"), "--set", "relabel=single", "--set", "relabel_reach=2"]) == 2
+    assert "relabel_reach applies to relabel=adaptive only" in capsys.readouterr().err
 
 
 def test_segments_add_and_compare():
@@ -161,3 +170,13 @@ def test_the_report_draws_the_statistics_and_refuses_bad_ones(demos, tmp_path, c
     assert cli(["report", str(runs), "--out", str(tmp_path / "rep2")]) == 3
     err = capsys.readouterr().err.strip()
     assert "row 2: relabel entry subgoals_mean is None" in err and len(err.splitlines()) == 1
+
+
+def test_the_relabel_benchmark_times_the_adaptive_relabeler_whatever_the_presets_cut(demos):
+    """`pear bench relabel` measures the adaptive relabeler even where the preset cuts one segment per demo;
+    its three implementations cut alike."""
+    from pear.workflows.benchmarks import bench_relabel
+
+    out = bench_relabel(ENV, str(demos), n_demos=4, repeats=1, sets={"hidden": (16, 16), "relabel_window": -1})
+    assert out["demos"] == 4 and out["same_subgoals_lockstep"] == out["same_subgoals_per_demo"] == 1.0
+    assert out["seconds_lockstep"] > 0 and out["ratio"] > 0

@@ -302,8 +302,8 @@ def test_config_groups_flat_and_dotted_names_and_older_flat_files(demos, tmp_pat
     of an older run loads to the same config, missing fields at their defaults."""
     from pear.learn.config import TrainConfig
 
-    a = resolve("pear-bc", "pick", "cpu", {"psi": 0.3, "relabel_window": 5})
-    b = resolve("pear-bc", "pick", "cpu", {"imitation.psi": 0.3, "relabel.cap": 5})
+    a = resolve("pear-bc", "pick", "cpu", {"psi": 0.3, "relabel": "adaptive", "relabel_window": 5})
+    b = resolve("pear-bc", "pick", "cpu", {"imitation.psi": 0.3, "relabel.mode": "adaptive", "relabel.cap": 5})
     assert a == b and a.imitation.psi == 0.3 and a.relabel.cap == 5
     assert TrainConfig.from_dict(json.loads(a.to_json())) == a
     flat = a.flat()

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from dataclasses import dataclass, field
-from typing import Any, Iterator
+from typing import Any, Iterable, Iterator
 
 import math
 
@@ -283,6 +283,25 @@ def check_together(cfg: TrainConfig) -> TrainConfig:
         if not r.normalize and not q_min - 1e-9 * abs(q_min) <= r.q_thresh <= 0:
             raise UsageError(f"bad value for q_thresh: {spelled(r.q_thresh)}; with relabel_normalize=false it must be "
                              f">= {q_min:.4g} and <= 0 (a raw critic value at gamma {spelled(cfg.sac.gamma)})")
+    return cfg
+
+
+#: the relabel fields only one mode reads (flat names); the others read none of them
+MODE_FIELDS: dict[str, frozenset[str]] = {
+    "adaptive": frozenset({"relabel_reach", "q_thresh", "relabel_normalize", "relabel_choose", "relabel_action",
+                           "relabel_window"}),
+    "fixed": frozenset({"window"}),
+}
+
+
+def check_applies(cfg: TrainConfig, keys: Iterable[str]) -> TrainConfig:
+    """UsageError for a field set by hand (flat names) that the config's relabel mode ignores, so that
+    ``--set relabel_reach=20`` on a preset that cuts one segment per demo is not silently a no-op."""
+    for key in sorted(keys):
+        for mode, fields in MODE_FIELDS.items():
+            if key in fields and cfg.relabel.mode != mode:
+                raise UsageError(f"{key} applies to relabel={mode} only; this config cuts relabel={cfg.relabel.mode} "
+                                 f"(add --set relabel={mode})")
     return cfg
 
 

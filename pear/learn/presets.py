@@ -15,7 +15,7 @@ import torch
 from pear.envs import family
 from pear.errors import UsageError
 from pear.learn.algos import ALGOS
-from pear.learn.config import TrainConfig, coerce, flatten
+from pear.learn.config import TrainConfig, check_applies, coerce, flatten
 from pear.learn.device import bf16_native
 
 
@@ -93,8 +93,9 @@ def preset_values(preset: str, algo: str, env: str, il: str, builds_once: bool) 
 
 def resolve(algo: str, env: str, preset: str = "cpu", overrides: dict[str, Any] | None = None,
             device: str = "cpu") -> TrainConfig:
-    """Defaults <- the algorithm's values <- the preset's values on this env <- overrides (flat or dotted);
-    ``bf16="auto"`` resolves to whether ``device`` multiplies bf16 natively."""
+    """Defaults <- the algorithm's values <- the preset's values on this env <- overrides (flat or dotted; a
+    relabel field the resolved mode ignores is a usage error); ``bf16="auto"`` resolves to whether ``device``
+    multiplies bf16 natively."""
     if algo not in ALGOS:
         raise UsageError(f"unknown algo {algo!r}; choose one of: {', '.join(ALGOS)}")
     if preset not in PRESETS:
@@ -109,4 +110,4 @@ def resolve(algo: str, env: str, preset: str = "cpu", overrides: dict[str, Any] 
     values.update(overrides)
     if values.get("bf16") == "auto":
         values["bf16"] = bf16_native(torch.device(device))
-    return TrainConfig.from_dict(coerce(values))
+    return check_applies(TrainConfig.from_dict(coerce(values)), overrides)

@@ -100,14 +100,15 @@ def bench_update(obs_dim: int = 40, act_dim: int = 4, hidden: tuple[int, ...] = 
 
 def bench_relabel(env: str, demos_path: str, algo: str = "pear-irl", preset: str = "cpu", n_demos: int = 100,
                   repeats: int = 3, threads: int = 1, sets: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Seconds per re-population of D_g: lockstep batched vs per-(demo, init) vs per-candidate loop."""
+    """Seconds per re-population of D_g by the adaptive relabeler (whatever cut the preset gives ``algo``):
+    lockstep batched vs per-(demo, init) vs per-candidate loop."""
     import pear.envs
     from pear.learn.agents import EnvSpec, HierarchicalAgent
     from pear.learn.presets import resolve
     from pear.learn.trainer import check_demo_shapes, demo_env_kwargs, load_demos
 
     torch.set_num_threads(threads)
-    cfg = resolve(algo, env, preset, {"demos": demos_path, "n_demos": n_demos, **(sets or {})})
+    cfg = resolve(algo, env, preset, {"demos": demos_path, "n_demos": n_demos, "relabel": "adaptive", **(sets or {})})
     if cfg.structure.levels != 2 or cfg.relabel.mode != "adaptive":
         raise UsageError(f"{algo} does not use adaptive relabeling")
     demos = load_demos(cfg)

@@ -19,7 +19,7 @@ def relabel_run(run: Path, demos: Path, out: Path, device: Any = "cpu", overwrit
     ``out`` follows pear.outputs: refused if it exists (unless ``overwrite``) or is one of the inputs (the
     demo file, the run folder's files), locked while the work runs, written to a temporary and renamed."""
     from pear.learn.agents import HierarchicalAgent
-    from pear.learn.config import FIELDS, TrainConfig, flatten
+    from pear.learn.config import FIELDS, TrainConfig, check_applies, flatten
     from pear.learn.relabel import ScoreRecorder, build_subgoal_data, write_subgoal_file
     from pear.learn.run_folder import CHECKPOINT
     from pear.learn.trainer import load_run
@@ -37,7 +37,7 @@ def relabel_run(run: Path, demos: Path, out: Path, device: Any = "cpu", overwrit
     trainer, cfg = load_run(run, demos_path=str(demos), device=device)
     agent = trainer.agent
     if sets:
-        cfg = agent.cfg = TrainConfig.from_dict({**json.loads(cfg.to_json()), **sets})
+        cfg = agent.cfg = check_applies(TrainConfig.from_dict({**json.loads(cfg.to_json()), **sets}), sets)
     if not isinstance(agent, HierarchicalAgent) or cfg.relabel.mode == "none":
         raise UsageError(f"{run} trains {cfg.algo}, which has no subgoal relabeling")
     with atomic_output(out, overwrite=overwrite, inputs=inputs) as tmp:
