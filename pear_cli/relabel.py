@@ -22,7 +22,7 @@ def relabel(
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing output file."),
     device: str = typer.Option("auto", "--device", help=DEVICE_HELP),
     sets: Optional[list[str]] = typer.Option(None, "--set", help="Change a relabel setting for this cut, KEY=VALUE (e.g. "
-                                   "relabel_reach=10, q_thresh=50, relabel_window=-1); repeatable."),
+                                   "relabel=adaptive, relabel_reach=10, relabel_window=-1); repeatable."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
 ) -> None:
     """Relabel demos with the run's checkpoint (its relabel settings, or --set's) and write D_g with the Q
