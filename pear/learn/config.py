@@ -286,7 +286,7 @@ def check_together(cfg: TrainConfig) -> TrainConfig:
     return cfg
 
 
-#: the relabel fields only one mode reads (flat names); the others read none of them
+#: the relabel fields that one mode alone reads (flat names)
 MODE_FIELDS: dict[str, frozenset[str]] = {
     "adaptive": frozenset({"relabel_reach", "q_thresh", "relabel_normalize", "relabel_choose", "relabel_action",
                            "relabel_window"}),
