@@ -124,7 +124,8 @@ def _cut(cfg, out: Path) -> None:
         Trainer(cfg, out).run(killer)
 
 
-@pytest.mark.parametrize("algo,over", [("pear-bc", {}), ("pear-irl", {}), ("pear-irl", {"actor_avg": 0.05})])
+@pytest.mark.parametrize("algo,over", [("pear-bc", {}), ("pear-irl", {"relabel": "adaptive"}),
+                                       ("pear-irl", {"actor_avg": 0.05})])
 def test_resume_after_interruption_equals_uninterrupted(algo, over, demos, tmp_path):
     cfg = _cfg(algo, demos, steps=450, **over)
     full = Trainer(cfg, tmp_path / "full").run()
@@ -219,8 +220,8 @@ def test_cli_train_eval_relabel(algo, demos, tmp_path):
     assert cli(argv + ["--resume"]) == 0
     # load the checkpoint into a fresh process-like state and evaluate
     assert cli(["eval", "--run", str(run), "--episodes", "5", "--json"]) == 0
-    out = tmp_path / "dg.h5"
-    assert cli(["relabel", "--run", str(run), "--demos", str(demos), "--out", str(out)]) == 0
+    out = tmp_path / "dg.h5"  # the run cut one segment per demo (the cpu preset); its critic cuts adaptively
+    assert cli(["relabel", "--run", str(run), "--demos", str(demos), "--out", str(out), "--set", "relabel=adaptive"]) == 0
     with h5py.File(out) as f:
         relabel = json.loads(f.attrs["relabel"])
         assert relabel["env_steps"] == 300 and relabel["relabel"] == "adaptive"
@@ -271,7 +272,7 @@ def test_checkpoint_load_reproduces_policy(demos, tmp_path):
 def test_subgoal_scorer_matches_direct_critic_calls(demos, tmp_path, action):
     """The batched scorer gives the critic's values on
     the directly built inputs, and the lockstep, per-demo and per-candidate relabelers agree."""
-    trainer = Trainer(_cfg("pear-irl", demos, steps=150, relabel_action=action, q_thresh=-2.0,
+    trainer = Trainer(_cfg("pear-irl", demos, steps=150, relabel="adaptive", relabel_action=action, q_thresh=-2.0,
                            relabel_normalize=False), tmp_path / "r")
     trainer.run()
     agent, low = trainer.agent, trainer.agent.low
@@ -301,8 +302,8 @@ def test_config_groups_flat_and_dotted_names_and_older_flat_files(demos, tmp_pat
     of an older run loads to the same config, missing fields at their defaults."""
     from pear.learn.config import TrainConfig
 
-    a = resolve("pear-bc", "pick", "cpu", {"psi": 0.3, "relabel_window": 5})
-    b = resolve("pear-bc", "pick", "cpu", {"imitation.psi": 0.3, "relabel.cap": 5})
+    a = resolve("pear-bc", "pick", "cpu", {"psi": 0.3, "relabel": "adaptive", "relabel_window": 5})
+    b = resolve("pear-bc", "pick", "cpu", {"imitation.psi": 0.3, "relabel.mode": "adaptive", "relabel.cap": 5})
     assert a == b and a.imitation.psi == 0.3 and a.relabel.cap == 5
     assert TrainConfig.from_dict(json.loads(a.to_json())) == a
     flat = a.flat()
