@@ -11,7 +11,7 @@ A suite file names its jobs and the demo files they read::
     seed = [0, 1, 2]
     variant = "adaptive"                # optional: the run is <algo>-<env>[-<variant>]-s<seed>
     demos = "maze_noisy25"              # optional: data/<demos>_demos.h5 (default data/<env>_demos.h5)
-    set = { relabel_reach = 20 }        # optional: --set overrides
+    set = { relabel = "adaptive", relabel_reach = 20 }  # optional: --set overrides
 
     [demos.maze_noisy25]                # how a named demo file is made (`pear collect` options)
     env = "maze"
