@@ -290,8 +290,9 @@ def test_a_full_disk_is_one_line_and_leaves_no_temporary(pm, full_disk, capsys):
                            str(full_disk / "run"), "--json", *SETS]), 4, "no space left on device")
     assert leftovers(full_disk) == [] and not (full_disk / "run" / "checkpoint.pt").exists()
     one_error(capsys, run(["report", str(run_dir), "--out", str(full_disk / "report")]), 4, "no space left")
+    # the adaptive cut's D_g, its critic scores included, is larger than what is left (one segment's is not)
     one_error(capsys, run(["relabel", "--run", str(run_dir), "--demos", str(demos), "--out",
-                           str(full_disk / "dg.h5")]), 4, "no space left")
+                           str(full_disk / "dg.h5"), "--set", "relabel=adaptive"]), 4, "no space left")
     one_error(capsys, run(_collect_argv(full_disk / "c.h5", 1)), 4, "no space left", str(full_disk / "c.h5"))
     assert leftovers(full_disk) == [] and not (full_disk / "report").exists() and not (full_disk / "dg.h5").exists()
 

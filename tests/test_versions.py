@@ -51,7 +51,9 @@ def test_run_folders_without_an_env_id_are_of_the_former_version(tmp_path):
     assert json.loads((run / "config.json").read_text())["env"] == "rope" and "env_id" not in json.loads(
         (run / "env.json").read_text())
     assert read_config(run).env == "rope-v0" and load_run(run).env == "rope-v0"
-    assert load_run(run).algo == "pear-irl"  # the preset of rope-v0 it ran, not a variant of the anchored rope's
+    # the preset of rope-v0 it ran, not a variant of the anchored rope's; its cut, adaptive under a window cap,
+    # is the cpu preset's earlier one
+    assert load_run(run).algo == "pear-irl+relabel=adaptive"
     (run / "env.json").write_text(json.dumps({"env": "rope", "env_id": "pear/Rope-v1", "env_kwargs": {}}))
     assert read_config(run).env == "rope" and load_run(run).env == "rope"
 
