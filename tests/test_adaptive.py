@@ -105,8 +105,8 @@ def test_the_modes_resolve_and_the_thresholds_are_range_checked():
     assert resolve("rpl", "pick", "cpu", {"window": 3}).relabel.window == 3
     for bad in ({**adaptive, "q_thresh": 101}, {**adaptive, "q_thresh": -1},
                 {**adaptive, "relabel_normalize": False, "q_thresh": 1},
-                {**adaptive, "relabel_normalize": False, "q_thresh": -51}, {"relabel_reach": -1}, {"relabel": "adaptve"},
-                {"relabel_window": -2}):
+                {**adaptive, "relabel_normalize": False, "q_thresh": -51}, {"relabel_reach": -1},
+                {"relabel": "adaptve"}, {"relabel_window": -2}):
         with pytest.raises(UsageError, match="bad value"):
             resolve("pear-irl", "pick", "cpu", bad)
     # a raw threshold at gamma 0.98 lies in [-50, 0]; the window-cap and the reach fields are not thresholds

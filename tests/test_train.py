@@ -220,8 +220,10 @@ def test_cli_train_eval_relabel(algo, demos, tmp_path):
     assert cli(argv + ["--resume"]) == 0
     # load the checkpoint into a fresh process-like state and evaluate
     assert cli(["eval", "--run", str(run), "--episodes", "5", "--json"]) == 0
-    out = tmp_path / "dg.h5"  # the run cut one segment per demo (the cpu preset); its critic cuts adaptively
-    assert cli(["relabel", "--run", str(run), "--demos", str(demos), "--out", str(out), "--set", "relabel=adaptive"]) == 0
+    # the run cut one segment per demo (the cpu preset); relabel asks its critic for the adaptive cut
+    out = tmp_path / "dg.h5"
+    assert cli(["relabel", "--run", str(run), "--demos", str(demos), "--out", str(out),
+                "--set", "relabel=adaptive"]) == 0
     with h5py.File(out) as f:
         relabel = json.loads(f.attrs["relabel"])
         assert relabel["env_steps"] == 300 and relabel["relabel"] == "adaptive"
