@@ -5,11 +5,12 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 PEAR=${PEAR:-.venv/bin/pear}
 shopt -s nullglob
+# the cpu preset's PEAR (one segment per demo) is relabel-modes' single runs; paper-table's are its earlier
+# cut, labelled +relabel=adaptive
+cpu_pear="results/paper-table $(echo results/relabel-modes/pear-{irl,bc}-*-single-s*)"
 declare -A RUNS=(
-  # the cpu preset's PEAR (one segment per demo) is relabel-modes' single runs; paper-table's are its
-  # earlier cut, labelled +relabel=adaptive
-  [paper-table]="results/paper-table $(echo results/relabel-modes/pear-{irl,bc}-*-single-s*)"
-  [baselines]="results/paper-table $(echo results/relabel-modes/pear-{irl,bc}-*-single-s*) results/baselines"
+  [paper-table]="$cpu_pear"
+  [baselines]="$cpu_pear results/baselines"
   [ablations]="$(echo results/paper-table/pear-{irl,bc}-{maze,pick}-s* results/baselines/{rpl,hac,bc,flat}-{maze,pick}-s*) results/ablations"
   [paper-preset]="$(echo results/paper-table/pear-{irl,bc}-pick-s*) results/paper-preset results/preset-pairs"
   [diagnostics]="results/diagnostics/cpu-preset results/diagnostics/maze results/diagnostics/pick"
