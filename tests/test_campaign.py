@@ -23,13 +23,18 @@ def test_the_suites_are_there():
             "relabel-modes"} <= names
 
 
+def _resolved(entry: dict):
+    """The config a suite job's `pear train` command resolves to."""
+    return resolve(entry["algo"], entry["env"], entry["preset"], {**parse_sets(entry["sets"]), "seed": entry["seed"]})
+
+
 @pytest.mark.parametrize("path", SUITES, ids=lambda p: p.stem)
 def test_every_job_resolves(path):
     suite = load_suite(path)
     entries = suite_entries(suite)
     assert entries, f"{path.stem} lists no job"
     for e in entries:
-        cfg = resolve(e["algo"], e["env"], e["preset"], {**parse_sets(e["sets"]), "seed": e["seed"]})
+        cfg = _resolved(e)
         assert cfg.env == e["env"] and cfg.algo == e["algo"]
         assert e["demos"] == e["env"] or e["demos"] in suite.get("demos", {}), e["demos"]
     assert len({e["name"] for e in entries}) == len(entries)
@@ -48,7 +53,7 @@ def test_every_committed_run_is_what_its_job_resolves_to_now(path):
             continue
         cfg = json.loads((run / "config.json").read_text())
         cfg["env"] = recorded_env(run, cfg["env"])  # a run made before its env's versions: the v0 it ran
-        job = resolve(e["algo"], e["env"], e["preset"], {**parse_sets(e["sets"]), "seed": e["seed"]})
+        job = _resolved(e)
         assert algo_label(cfg, run) == algo_label(job.flat()), e["name"]
         ran += 1
     assert ran or not (ROOT / "results" / path.stem).exists()
