@@ -3,8 +3,8 @@
 # preset as it developed, on pick and on the maze and its observation variants, and the diagnostics that
 # chose its values. Each line of the RUNS list is `algo env demo-file seed results-path [extra pear-train
 # arguments]`; every run before a preset change carries the --set values of the preset it ran under
-# ($PREV_GAIL, $PREV_AVG, $PREV_AUG, and $PREV_CUT on every one). They ran from many revisions of the code; a run made again now
-# gives the current code's numbers. results/diagnostics/names.tsv maps their earlier names to these paths.
+# ($PREV_GAIL, $PREV_AVG, $PREV_AUG, and $PREV_CUT on every one). They ran from many revisions of the
+# code; a run made again now gives the current code's numbers. results/diagnostics/names.tsv maps their earlier names to these paths.
 # The paper table is scripts/campaign.sh's, not this list.
 set -euo pipefail
 cd "$(dirname "$0")/.."
