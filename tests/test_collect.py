@@ -53,8 +53,8 @@ def test_setting_a_stored_state_continues_the_demo(maze_demos):
     np.testing.assert_array_equal(obs["observation"], ep.next_obs["observation"][t])
 
 
-def _collect_cmd(out, n, *extra):
-    return [sys.executable, "-m", "pear_cli", "collect", "--env", "maze", "--episodes", str(n), "--seed", "7",
+def _collect_cmd(out, n, *extra, env="maze"):
+    return [sys.executable, "-m", "pear_cli", "collect", "--env", env, "--episodes", str(n), "--seed", "7",
             "--out", str(out), "--json", *extra]
 
 
@@ -92,7 +92,9 @@ def test_sigterm_is_an_interruption_with_exit_130(tmp_path, delay):
     """A SIGTERM while the command still imports (a signal inside an import can surface as an ImportError
     or a bare exit code) or while it collects ends the same way: exit 130, one line on stderr."""
     out = tmp_path / "t.h5"
-    proc = subprocess.Popen(_collect_cmd(out, 50), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # the kitchen's 100 episodes take far longer than the delay (the maze's 50 ended within it on a fast CPU)
+    proc = subprocess.Popen(_collect_cmd(out, 100, env="kitchen"), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
     time.sleep(delay)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=30)
