@@ -37,19 +37,21 @@ class EnvEntry:
 
 
 _ENTRIES = [
-    EnvEntry("maze", "pear/Maze-v0", "pear.envs.maze:MazeEnv"),
+    EnvEntry("maze", "pear/Maze-v1", "pear.envs.maze:AuthorsMazeEnv"),
     EnvEntry("pick", "pear/Pick-v0", "pear.envs.fetch:PickEnv"),
     EnvEntry("bin", "pear/Bin-v0", "pear.envs.fetch:BinEnv"),
     EnvEntry("hollow", "pear/Hollow-v0", "pear.envs.fetch:HollowEnv"),
     EnvEntry("rope", "pear/Rope-v1", "pear.envs.rope:AnchoredRopeEnv"),
     EnvEntry("kitchen", "pear/Kitchen-v1", "pear.envs.kitchen:TaskKitchenEnv", demo_noise=0.05),
-    # the harder versions: a free rope and a kitchen whose goal is the whole state, from perturbed starts
+    # the other versions: the paper's appendix maze, a free rope and a kitchen whose goal is the whole state,
+    # from perturbed starts
+    EnvEntry("maze-v0", "pear/Maze-v0", "pear.envs.maze:MazeEnv"),
     EnvEntry("rope-v0", "pear/Rope-v0", "pear.envs.rope:RopeEnv"),
     EnvEntry("kitchen-v0", "pear/Kitchen-v0", "pear.envs.kitchen:KitchenEnv"),
 ]
 
 #: what a short name meant before its env had versions: run folders that record no env id are of these
-UNVERSIONED = {"rope": "rope-v0", "kitchen": "kitchen-v0"}
+UNVERSIONED = {"maze": "maze-v0", "rope": "rope-v0", "kitchen": "kitchen-v0"}
 
 
 def family(name: str) -> str:

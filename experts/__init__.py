@@ -25,6 +25,7 @@ class Expert(Protocol):
 #: env short name -> (expert class, its settings there)
 _EXPERTS: dict[str, tuple[str, dict[str, Any]]] = {
     "maze": ("pear.experts.maze:RRTExpert", {}),
+    "maze-v0": ("pear.experts.maze:RRTExpert", {}),
     "pick": ("pear.experts.fetch:PickExpert", {}),
     "bin": ("pear.experts.fetch:BinExpert", {}),
     "hollow": ("pear.experts.fetch:HollowExpert", {}),

@@ -43,7 +43,8 @@ def test_envs_json_lists_every_registered_env(capsys):
     rows = json.loads(capsys.readouterr().out)
     assert {r["name"] for r in rows} == set(pear.envs.REGISTRY)
     maze = next(r for r in rows if r["name"] == "maze")
-    assert maze["observation_shape"] == [124] and maze["goal_shape"] == [3]
+    assert maze["observation_shape"] == [113] and maze["goal_shape"] == [3]
+    assert next(r for r in rows if r["name"] == "maze-v0")["observation_shape"] == [124]
     assert (maze["delta"], maze["c"], maze["horizon"]) == (0.05, 15, 225)
     noise = {r["name"]: r["demo_noise"] for r in rows}  # the default collection's noise, which collect --help names
     assert noise["kitchen"] == 0.05 and noise["maze"] == noise["kitchen-v0"] == 0.0

@@ -1,4 +1,6 @@
-"""Maze env layout rules, physical walls, rendering, and the RRT expert (success, validity, determinism)."""
+"""Maze envs: layout rules, physical walls, rendering and the RRT expert (success, validity, determinism) of
+the appendix maze (maze-v0); the authors' maze (maze, v1) against their numbers; the low level's
+full-episode copy."""
 
 from collections import deque
 
@@ -6,7 +8,7 @@ import numpy as np
 import pytest
 
 import pear.envs
-from pear.envs.maze import GOAL_MODES, MazeEnv
+from pear.envs.maze import GOAL_MODES, AuthorsMazeEnv, MazeEnv
 from pear.errors import UsageError
 from pear.experts import make_expert
 from pear.experts.maze import RRTExpert
@@ -16,7 +18,7 @@ W, H = MazeEnv.grid_shape
 
 @pytest.fixture(scope="module")
 def env():
-    e = pear.envs.make("maze")
+    e = pear.envs.make("maze-v0")
     yield e
     e.close()
 
@@ -77,7 +79,7 @@ def test_goal_modes_give_different_pools_and_bad_mode_is_rejected():
         MazeEnv(goal_mode="nope")
     fixed = MazeEnv(goal_mode="fixed")
     assert fixed._pool_variant() == "fixed"
-    assert not np.array_equal(fixed.config_pool()["train"], pear.envs.make("maze").config_pool()["train"])
+    assert not np.array_equal(fixed.config_pool()["train"], pear.envs.make("maze-v0").config_pool()["train"])
 
 
 def test_gate_is_wider_than_the_gripper(env):
@@ -160,7 +162,7 @@ def test_gripper_passes_a_gate_and_stops_at_the_border(env):
 
 
 def test_render_shows_walls_and_goal():
-    e = pear.envs.make("maze", render_mode="rgb_array", width=96, height=96)
+    e = pear.envs.make("maze-v0", render_mode="rgb_array", width=96, height=96)
     e.reset(options={"split": "train", "index": 3})
     try:
         img = e.render()
@@ -189,7 +191,7 @@ def run_episode(env, expert, split, index):
 
 
 def test_expert_succeeds_on_a_sample_of_train_configurations(env):
-    expert = make_expert("maze")
+    expert = make_expert("maze-v0")
     results = [run_episode(env, expert, "train", i)[0] for i in range(0, 100, 5)]
     assert not any(r["unstable"] for r in results)
     assert sum(r["is_success"] for r in results) >= 19  # >= 95% of 20
@@ -210,7 +212,7 @@ def test_planned_path_is_collision_free_with_the_real_footprint(env, index):
 
 
 def test_planner_is_deterministic_per_configuration():
-    env_a, env_b = pear.envs.make("maze"), pear.envs.make("maze")
+    env_a, env_b = pear.envs.make("maze-v0"), pear.envs.make("maze-v0")
     env_b.reset(options={"split": "train", "index": 99})  # different history (start-pose cache, sim state)
     info_a, acts_a = run_episode(env_a, RRTExpert(seed=3), "train", 12)
     info_b, acts_b = run_episode(env_b, RRTExpert(seed=3), "train", 12)
@@ -338,3 +340,132 @@ def test_fresh_maze_layouts_share_no_walls_and_gates_with_held_out_ones():
     rng = np.random.default_rng(1)
     layouts = {tuple(env.sample_training_config(rng)[:6]) for _ in range(2000)}
     assert not layouts & held and len(layouts) > 1000  # thousands of layouts, not the pool's 100
+
+
+# ------------------------------------------------------------------ the authors' maze (v1)
+@pytest.fixture(scope="module")
+def v1():
+    e = pear.envs.make("maze")
+    yield e
+    e.close()
+
+
+def test_the_authors_layouts_follow_their_generator(v1):
+    """All 300 configurations: their wall ranges (column 3..7, row 4..7), one gate per wall segment and none
+    at the grid's edge, no border ring, their fixed start (1, 3) and goal (9, 9) cells."""
+    assert isinstance(v1, AuthorsMazeEnv) and v1.grid_shape == (10, 11) and v1.goal_mode == "fixed"
+    pool = v1.config_pool()
+    for cfg in np.concatenate([pool[s] for s in ("train", "valid", "test")]):
+        wc, wr, (gl, gr, gd, gu), start, goal = fields(cfg)
+        assert 3 <= wc <= 7 and 4 <= wr <= 7
+        assert 1 <= gl <= wc - 1 and wc + 1 <= gr <= 8 and 1 <= gd <= wr - 1 and wr + 1 <= gu <= 8
+        assert start == (1, 3) and goal == (9, 9)
+        grid = AuthorsMazeEnv.layout_grid(cfg)
+        expected = np.zeros((10, 11), dtype=bool)
+        expected[wc, :] = expected[:, wr] = True
+        for g in ((gl, wr), (gr, wr), (wc, gd), (wc, gu)):
+            expected[g] = False
+        np.testing.assert_array_equal(grid, expected)
+        assert reachable(np.pad(grid, 1, constant_values=True), (2, 4), (10, 10))  # the tray around the grid
+
+
+def test_the_authors_pool_holds_300_distinct_layouts_and_no_held_out_one_trains(v1):
+    """Start and goal are fixed, so the layouts themselves must differ; fresh training draws avoid the
+    valid and test layouts."""
+    pool = v1.config_pool()
+    layouts = {s: {tuple(c[:6]) for c in pool[s]} for s in ("train", "valid", "test")}
+    assert all(len(v) == 100 for v in layouts.values())
+    assert not layouts["train"] & (layouts["valid"] | layouts["test"]) and not layouts["valid"] & layouts["test"]
+    rng = np.random.default_rng(0)
+    fresh = {tuple(v1.sample_training_config(rng)[:6]) for _ in range(300)}
+    assert not fresh & (layouts["valid"] | layouts["test"])
+
+
+def test_the_authors_geometry_pitch_gates_and_tray(v1):
+    """Blocks of 4.6 cm on their 4.9 x 5.0 cm pitch from (1.08, 0.50): a gate is 5.2 cm wide along x and
+    5.4 cm along y; slits between neighbouring blocks and at the tray are far narrower than the fingers."""
+    v1.reset(options={"split": "train", "index": 0})
+    np.testing.assert_allclose(v1.cell_center(0, 0)[:2], [1.08, 0.50])
+    np.testing.assert_allclose(v1.cell_center(9, 10)[:2], [1.08 + 9 * 0.049, 0.50 + 10 * 0.05])
+    lay = v1.layout()
+    by_cell = {v1.cell_of([(b[0] + b[2]) / 2, (b[1] + b[3]) / 2]): b for b in v1.wall_boxes()[:v1.wall_grid().sum()]}
+    (gl, wr), (wc, gd) = lay["gates"][0], lay["gates"][2]
+    assert by_cell[(gl + 1, wr)][0] - by_cell[(gl - 1, wr)][2] == pytest.approx(0.052)  # gate in the row wall
+    assert by_cell[(wc, gd + 1)][1] - by_cell[(wc, gd - 1)][3] == pytest.approx(0.054)  # gate in the column wall
+    fingers = 2 * v1.gripper_half_extents.min()
+    assert by_cell[(wc, 1)][1] - by_cell[(wc, 0)][3] == pytest.approx(0.004) and fingers > 0.025
+    low, high = v1.bounds
+    np.testing.assert_allclose([*low, *high], [1.052, 0.472, 1.548, 1.030])
+    edge = [by_cell[(0, wr)][0] - low[0], high[0] - by_cell[(9, wr)][2], by_cell[(wc, 0)][1] - low[1],
+            high[1] - by_cell[(wc, 10)][3]]
+    assert max(edge) < 0.008  # the walls meet the tray
+    assert 2 * 0.049 - 0.046 - fingers > 0.02  # gates leave about a centimetre of play on each side
+
+
+def test_the_authors_maze_resets_to_its_start_observes_its_grid_and_holds_at_the_tray(v1):
+    obs, _ = v1.reset(options={"split": "test", "index": 5})
+    assert obs["observation"].shape == (3 + 110,)
+    np.testing.assert_array_equal(obs["observation"][3:], v1.wall_grid().ravel().astype(float))
+    assert v1.cell_of(obs["achieved_goal"]) == (1, 3)
+    np.testing.assert_allclose(obs["desired_goal"], v1.cell_center(9, 9))
+    a = np.array([-1.0, 0.0, 0.0, 0.0])  # towards the tray wall at x = 1.052
+    for _ in range(20):
+        obs = v1.step(a)[0]
+    left = obs["achieved_goal"][0] - v1.gripper_half_extents[0]
+    assert abs(left - v1.bounds[0][0]) < 0.004
+
+
+def test_the_authors_maze_has_no_symmetry_to_augment_with():
+    """Its wall ranges are not mirror-symmetric: no reflect(), so augment is a usage error there; the cpu
+    preset augments the appendix maze only."""
+    from pear.learn.presets import resolve
+    from pear.learn.trainer import Trainer
+
+    assert getattr(pear.envs.make("maze"), "reflect", None) is None
+    assert resolve("pear-irl", "maze").structure.augment == "none"
+    assert resolve("pear-irl", "maze-v0").structure.augment == "dihedral"
+    with pytest.raises(UsageError, match="reflect"):
+        Trainer(resolve("hier", "maze", "cpu", {"augment": "reflect", "hidden": (8,)}), "unused")
+
+
+def test_the_expert_solves_the_authors_mazes(v1):
+    expert = make_expert("maze")
+    results = [run_episode(v1, expert, "train", i)[0] for i in range(0, 100, 10)]
+    assert not any(r["unstable"] for r in results) and all(r["is_success"] for r in results)
+
+
+# ------------------------------------------------------------ the full-episode copy
+@pytest.fixture(scope="module")
+def v1_demos(tmp_path_factory):
+    from pear.workflows.collect import collect
+
+    path = tmp_path_factory.mktemp("maze") / "maze.h5"
+    collect("maze", 2, path)
+    return path
+
+
+@pytest.mark.parametrize("on", [False, True])
+def test_the_low_level_gets_each_whole_episode_under_its_final_goal_when_asked(v1_demos, tmp_path, on):
+    """low_full_episode: besides its c-step segments, the low level's buffer holds each whole episode with
+    the episode's final goal (one HER episode of the full horizon), and its expert rows the demos' own
+    transitions under their final goal; off, only the segments and the subgoal rows."""
+    from pear.learn.presets import resolve
+    from pear.learn.trainer import Trainer
+
+    over = {"steps": 1, "eval_every": 10, "eval_episodes": 1, "eval_train_episodes": 1, "final_eval_episodes": 1,
+            "hidden": (8,), "batch_size": 8, "updates_per_episode": 1, "demos": str(v1_demos),
+            "low_full_episode": on, "eval_async": False, "snapshots": False}
+    trainer = Trainer(resolve("pear-bc", "maze", "cpu", over), tmp_path / "run")
+    trainer.run()
+    low, horizon, c = trainer.agent.low, trainer.env.horizon, trainer.env.c
+    buf = low.buffer
+    assert buf.episodes == horizon // c + on and buf.transitions == horizon * (1 + on)
+    goal = trainer.env.unwrapped.cell_center(9, 9)
+    whole = np.nonzero(buf.valid[:buf.size] & (buf.ep_last[:buf.size] - np.arange(buf.size) == horizon))[0]
+    assert len(whole) == on  # an episode's first row is `horizon` rows before its last
+    if on:
+        rows = slice(int(whole[0]), int(whole[0]) + horizon)
+        np.testing.assert_allclose(buf.goal[rows], np.broadcast_to(goal, (horizon, 3)), atol=1e-6)
+    demo_steps = sum(len(d) - 1 for d in trainer.demos)
+    assert len(low.expert) == demo_steps * (1 + on)
+    assert np.isclose(low.expert.data["goal"], goal, atol=1e-6).all(axis=1).sum() >= demo_steps * on

@@ -200,7 +200,7 @@ def test_primitives_refuse_demo_imitation():
 def test_maze_primitive_actions_map_with_the_layout():
     """augment=reflect/dihedral on raps: a mapped primitive action on the mapped layout moves the gripper to
     the mapped place (move_to's point and move_by's displacement are planar vectors; scores are kept)."""
-    env, twin = PrimitiveEnv(pear.envs.make("maze")), PrimitiveEnv(pear.envs.make("maze"))
+    env, twin = PrimitiveEnv(pear.envs.make("maze-v0")), PrimitiveEnv(pear.envs.make("maze-v0"))
     cfg = env.unwrapped.config_pool()["train"][3]
     rng = np.random.default_rng(2)
     for flip in (1, 2, 4, 7):

@@ -350,8 +350,8 @@ def test_training_env_takes_the_demo_files_env_options(tmp_path):
     from pear.learn.trainer import demo_env_kwargs
 
     path = tmp_path / "maze_fixed.h5"
-    collect("maze", 1, path, env_kwargs={"goal_mode": "fixed"})
-    cfg = resolve("pear-bc", "maze", overrides={"demos": str(path)})
+    collect("maze-v0", 1, path, env_kwargs={"goal_mode": "fixed"})
+    cfg = resolve("pear-bc", "maze-v0", overrides={"demos": str(path)})
     kwargs = demo_env_kwargs(cfg)
     assert kwargs == {"goal_mode": "fixed"}
     assert pear.envs.make(cfg.env, **kwargs).goal_mode == "fixed"
@@ -368,9 +368,9 @@ def test_augment_reflect_mirrors_maze_rows_and_needs_an_env_that_can(demos, tmp_
     with pytest.raises(UsageError, match="reflect"):
         Trainer(_cfg("pear-bc", demos, augment=augment), tmp_path / "pm")
     path = tmp_path / "maze.h5"
-    collect("maze", 2, path)
+    collect("maze-v0", 2, path)
     over = {**SMALL, "demos": str(path), "steps": 450, "eval_every": 450, "repopulate_every": 450}
-    trainer = Trainer(resolve("pear-bc", "maze", "cpu", {**over, "augment": augment}), tmp_path / "maze")
+    trainer = Trainer(resolve("pear-bc", "maze-v0", "cpu", {**over, "augment": augment}), tmp_path / "maze")
     rows = trainer.run()
     assert np.isfinite(rows[-1]["low/bc"]) and np.isfinite(rows[-1]["high/bc"])
     for level in (trainer.agent.high, trainer.agent.low):
@@ -401,11 +401,11 @@ def test_relative_subgoals_are_offsets_from_the_achieved_goal(demos, tmp_path):
     with pytest.raises(UsageError, match="subgoal_range"):
         Trainer(_cfg("pear-bc", demos, subgoal_range=-0.1), tmp_path / "neg")
     path = tmp_path / "maze.h5"
-    collect("maze", 2, path)
+    collect("maze-v0", 2, path)
     r = 0.15
     over = {**SMALL, "demos": str(path), "steps": 450, "eval_every": 450, "repopulate_every": 450,
             "augment": "dihedral", "subgoal_range": r, "margin_level": "high"}
-    trainer = Trainer(resolve("pear-bc", "maze", "cpu", over), tmp_path / "maze")
+    trainer = Trainer(resolve("pear-bc", "maze-v0", "cpu", over), tmp_path / "maze")
     rows = trainer.run()
     assert np.isfinite(rows[-1]["high/bc"]) and np.isfinite(rows[-1]["high/margin_gap"])
     agent, env = trainer.agent, trainer.eval_env

@@ -1,5 +1,6 @@
 """Versioned envs: short names and ids, a demo file of one version refused by the other, run folders made
-before versions, and the agent's use of the anchored rope's subgoal space and no-op poke."""
+before versions, the per-task values every version shares, and the agent's use of the anchored rope's
+subgoal space and no-op poke."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import pytest
 
 import pear.envs
 from pear.errors import UsageError
+from pear.experts import make_expert
 from pear.learn.presets import resolve
 from pear.learn.run_folder import read_config
 from pear.learn.trainer import Trainer
@@ -33,6 +35,23 @@ def test_short_names_mean_the_newest_version_and_ids_name_each():
     assert type(pear.envs.make("rope-v0")).__name__ == "RopeEnv" and pear.envs.make("kitchen").horizon == 289
 
 
+def test_both_mazes_are_one_task_with_the_papers_values():
+    """maze is the authors' maze (v1), maze-v0 the appendix one; c, horizon, delta, the paper's per-task
+    values, the expert and the algorithms' reach hold for both."""
+    assert pear.envs.resolve("maze").env_id == "pear/Maze-v1" and pear.envs.resolve("pear/Maze-v0").name == "maze-v0"
+    assert pear.envs.family("maze-v0") == "maze"
+    envs = [pear.envs.make(n) for n in ("maze", "maze-v0")]
+    assert [type(e).__name__ for e in envs] == ["AuthorsMazeEnv", "MazeEnv"]
+    assert {(e.c, e.horizon, e.delta) for e in envs} == {(15, 225, 0.05)}
+    for name in ("maze", "maze-v0"):
+        paper, cpu = resolve("pear-irl", name, "paper"), resolve("pear-irl", name, "cpu")
+        assert (paper.steps, paper.imitation.psi, paper.relabel.repopulate_every, paper.relabel.q_thresh) == (
+            473_000, 0.001, 11_000, 10.0)
+        assert (cpu.steps, cpu.eval.every, cpu.relabel.q_thresh) == (150_000, 15_000, -13.0)
+        assert type(make_expert(name)).__name__ == "RRTExpert"
+        resolve("raps", name)  # the maze has primitives in both versions
+
+
 def test_a_demo_file_of_the_other_version_is_refused_in_one_line(tmp_path, capsys):
     demos = tmp_path / "k0.h5"
     assert cli(["collect", "--env", "kitchen-v0", "--episodes", "1", "--out", str(demos)]) == 0
@@ -41,6 +60,17 @@ def test_a_demo_file_of_the_other_version_is_refused_in_one_line(tmp_path, capsy
                 str(tmp_path / "run")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pear/Kitchen-v0" in err[0] and "pear/Kitchen-v1" in err[0] and "kitchen-v0" in err[0]
+    assert not (tmp_path / "run" / "checkpoint.pt").exists()
+
+
+def test_a_maze_demo_file_of_the_other_version_is_refused_in_one_line(tmp_path, capsys):
+    demos = tmp_path / "m0.h5"
+    assert cli(["collect", "--env", "maze-v0", "--episodes", "1", "--out", str(demos)]) == 0
+    capsys.readouterr()
+    assert cli(["train", "--algo", "pear-bc", "--env", "maze", "--demos", str(demos), "--out",
+                str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pear/Maze-v0" in err[0] and "pear/Maze-v1" in err[0] and "maze-v0" in err[0]
     assert not (tmp_path / "run" / "checkpoint.pt").exists()
 
 

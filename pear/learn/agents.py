@@ -313,6 +313,8 @@ class FlatAgent(_AgentBase):
     def __init__(self, cfg: TrainConfig, spec: EnvSpec, demos: Sequence[DemoArrays], rng: np.random.Generator,
                  device: torch.device = CPU) -> None:
         super().__init__(cfg, spec, demos, rng, device)
+        if cfg.replay.low_full_episode:
+            raise UsageError("low_full_episode needs a low level: a hierarchical agent (levels=2)")
         self.level = Level(spec.obs_dim, spec.goal_dim, spec.act_dim, level_sac(cfg), cfg, cfg.replay.buffer_size,
                            spec.reward_fn, margin=False, device=device)
         self.levels = [self.level]
@@ -380,6 +382,8 @@ class HierarchicalAgent(_AgentBase):
         self._set_augment(self.high, subgoals=True)
         self._set_augment(self.low)
         self.hl_roll, self.ll_roll = _Rollout(), _Rollout()
+        #: low_full_episode: the whole episode under its final goal, for the low level's buffer
+        self.ep_roll = _Rollout() if cfg.replay.low_full_episode else None
         self.dg: SubgoalData | None = None
         self._demo_rows: tuple[torch.Tensor, torch.Tensor] | None = None
         self.subgoal = np.zeros(g)
@@ -416,8 +420,9 @@ class HierarchicalAgent(_AgentBase):
         self.t = 0
         self.testing = False
         self.history = []
-        self.hl_roll.start(obs["observation"], obs["achieved_goal"])
-        self.ll_roll.start(obs["observation"], obs["achieved_goal"])
+        for roll in (self.hl_roll, self.ll_roll, self.ep_roll):
+            if roll is not None:
+                roll.start(obs["observation"], obs["achieved_goal"])
 
     def act(self, obs: dict[str, np.ndarray], deterministic: bool) -> np.ndarray:
         explore = not deterministic and self.cfg.structure.random_eps > 0
@@ -442,6 +447,9 @@ class HierarchicalAgent(_AgentBase):
         self.t += 1
         if learn:
             self.ll_roll.step(self.subgoal, action, next_obs["observation"], next_obs["achieved_goal"], terminated)
+            if self.ep_roll is not None:
+                self.ep_roll.step(obs["desired_goal"], action, next_obs["observation"], next_obs["achieved_goal"],
+                                  terminated)
         if self.t % self.spec.c == 0 or terminated or truncated:
             reached = next_obs["achieved_goal"]
             self.history.append((self.subgoal.copy(), reached.copy()))
@@ -471,6 +479,8 @@ class HierarchicalAgent(_AgentBase):
         if learn:
             self.ll_roll.flush(self.low)
             self.hl_roll.flush(self.high)
+            if self.ep_roll is not None:  # one episode of the whole horizon: HER draws from all of it
+                self.ep_roll.flush(self.low)
 
     def episode_nonstationarity(self) -> float:
         """Mean distance between each proposed subgoal and the achieved goal c steps later."""
@@ -592,6 +602,12 @@ class HierarchicalAgent(_AgentBase):
         hl, ll = dg.hl, dg.ll
         self.high.expert = TransitionSet(hl["obs"], hl["goal"], self.to_unit(hl["subgoal"], hl["ag"]), hl["next_obs"],
                                          hl["r"])
+        if self.cfg.replay.low_full_episode:  # the demos' own transitions under their final goal as well
+            d = self.demos
+            final = {"obs": np.concatenate([x.obs[:-1] for x in d]), "goal": np.concatenate([x.goal[:-1] for x in d]),
+                     "act": np.concatenate([x.actions for x in d]), "next_obs": np.concatenate([x.obs[1:] for x in d])}
+            final["r"] = self.spec.reward_fn(np.concatenate([x.ag[1:] for x in d]), final["goal"])
+            ll = {k: np.concatenate([ll[k], np.asarray(final[k], np.float32)]) for k in final}
         self.low.expert = TransitionSet(ll["obs"], ll["goal"], ll["act"], ll["next_obs"], ll["r"])
 
     def state_dict(self) -> dict[str, Any]:

@@ -72,6 +72,8 @@ class ReplayConfig:
                           "buffer_size // c)", ge=1, le=100_000_000)
     her_k: int = _f(4, "HER 'future' relabeling ratio k (relabeled per real goal); 0 = off", ge=0, le=1000)
     updates_per_episode: int = _f(10, "gradient steps per level after each training episode", ge=0)
+    low_full_episode: bool = _f(False, "the low level also stores each whole episode and each demo under its final "
+                                "goal, HER over the whole episode (the authors' code)")
 
 
 @dataclass

@@ -45,8 +45,9 @@ PRESETS: dict[str, dict[str, Any]] = {
 #: steps and psi)
 CPU_ENV: dict[str, dict[str, Any]] = {
     "pick": {"steps": 50_000, "eval_every": 5_000},
+    # the authors' maze takes the appendix maze's values but its symmetry augmentation (its layouts have none)
     "maze": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10, "psi": 0.01,
-             "relabel_normalize": False, "q_thresh": -13.0, "rl_scale": 0.1, "bf16": False, "augment": "dihedral"},
+             "relabel_normalize": False, "q_thresh": -13.0, "rl_scale": 0.1, "bf16": False},
     "bin": {"steps": 100_000, "eval_every": 10_000},
     "hollow": {"steps": 100_000, "eval_every": 10_000},
     # the anchored rope: the authors' no-op poke within 0.1 of the subgoal
@@ -55,6 +56,8 @@ CPU_ENV: dict[str, dict[str, Any]] = {
     # there; its 289-step episodes get 200 gradient updates each (why: docs/learning.md)
     "kitchen": {"steps": 60_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 1,
                 "updates_per_episode": 200},
+    "maze-v0": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10, "psi": 0.01,
+                "relabel_normalize": False, "q_thresh": -13.0, "rl_scale": 0.1, "bf16": False, "augment": "dihedral"},
     "rope-v0": {"steps": 40_000, "eval_every": 4_000, "repopulate_every": 10_000},
     "kitchen-v0": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10},
 }
