@@ -1,9 +1,10 @@
 """Property-based fuzzing of the `pear` command (hypothesis), run in process through `pear_cli.app.run`.
 
-Three generators: random options of the subcommands (bad numbers, text, paths of the wrong kind, outputs
-that are inputs, folders the system refuses), damaged demo files (cut, bit-flipped, NaN, wrong shapes,
-broken attributes, foreign HDF5, not HDF5 at all) and damaged run folders (cut or binary JSON, NaN and
-out-of-range values, a torn checkpoint). Every case must end in
+Four generators: random options of the subcommands (bad numbers, text, paths of the wrong kind, outputs
+that are inputs, folders the system refuses), suite files of `pear sweep --suite` (random keys, types and
+values), damaged demo files (cut, bit-flipped, NaN, wrong shapes, broken attributes, foreign HDF5, not HDF5
+at all) and damaged run folders (cut or binary JSON, NaN and out-of-range values, a torn checkpoint). Every
+case must end in
 
 - exit 0 with a valid output (the demo file validates, the picture loads, the report's summary parses ...),
 - or a documented nonzero code (pear/errors.py) with exactly one ``error:`` line on stderr,
@@ -17,12 +18,15 @@ failing case to FILE (JSON lines) and goes on instead of stopping at the first.
 
 from __future__ import annotations
 
+import datetime
 import hashlib
 import json
+import math
 import os
 import shutil
 import subprocess
 import tempfile
+import tomllib
 from pathlib import Path
 
 import h5py
@@ -369,6 +373,150 @@ def options_case(argv, out, inputs, capsys) -> None:
         assert code != 0 and not any(made.glob("*/config.json")), f"{argv}: a job trained before the grid was checked"
     if code == 0:
         check_output(argv, out)
+
+
+# ------------------------------------------------------------------------------------------- suite files
+def toml_string(text: str) -> str:
+    """A TOML basic string: quotes, backslashes and control characters escaped."""
+    return '"' + "".join("\\" + ch if ch in '"\\' else f"\\u{ord(ch):04x}" if ord(ch) < 0x20 or ord(ch) == 0x7F
+                         else ch for ch in text) + '"'
+
+
+def toml_value(value) -> str:
+    """A value as TOML, inline (a table as ``{k = v}``), on one line."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if math.isnan(value) else "inf" if value > 0 else "-inf"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return toml_string(value)
+    if isinstance(value, datetime.date):
+        return value.isoformat()
+    if isinstance(value, list):
+        return "[" + ", ".join(map(toml_value, value)) + "]"
+    return "{" + ", ".join(f"{toml_string(k)} = {toml_value(v)}" for k, v in value.items()) + "}"
+
+
+def toml_document(suite: dict) -> str:
+    """A suite as a TOML file: its jobs as [[jobs]] tables where they are tables, the rest inline."""
+    jobs = suite.get("jobs")
+    headed = isinstance(jobs, list) and bool(jobs) and all(isinstance(j, dict) for j in jobs)
+    lines = [f"{toml_string(k)} = {toml_value(v)}" for k, v in suite.items() if not (k == "jobs" and headed)]
+    for job in jobs if headed else []:
+        lines += ["", "[[jobs]]", *(f"{toml_string(k)} = {toml_value(v)}" for k, v in job.items())]
+    return "\n".join(lines) + "\n"
+
+
+#: any TOML value: what a key may be given by mistake
+ANY_TOML = st.recursive(
+    st.one_of(st.booleans(), st.integers(-2**63, 2**63 - 1), st.floats(), TEXT, st.dates()),
+    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(TEXT, inner, max_size=3), max_leaves=6)
+
+
+def mostly(good, odd, one_in: int = 16):
+    """``good``; one time in ``one_in`` a value of ``odd`` or of any other type (the draws that hypothesis
+    favours, the smallest, are the good ones)."""
+    return st.integers(0, one_in - 1).flatmap(lambda i: (odd | ANY_TOML) if i == one_in - 1 else good)
+
+
+def one_or_more(values):
+    return values | st.lists(values, min_size=1, max_size=3, unique=True)
+
+
+#: names of demo files: tables of the suite, envs, a maze file under a pick name, a file that is no HDF5
+DEMO_NAMES = st.sampled_from(["pick_two", "maze_two", "maze", "pick", "rope-v0", "junk"])
+ODD_NAMES = st.sampled_from(["nosuchdemos", "../up", "", "x y", "pear/Pick-v0"])
+SUITE_JOB_KEYS = {
+    "env": mostly(one_or_more(st.sampled_from(["pick", "maze", "bin"])),
+                  one_or_more(st.sampled_from(["rope", "rope-v0", "pear/Pick-v0", "nope", "", ENV]))),
+    "algo": mostly(one_or_more(st.sampled_from(["pear-bc", "pear-irl", "bc", "flat"])),
+                   one_or_more(st.sampled_from(["hier", "nope", "", "pear-bc/x"]))),
+    "seed": mostly(one_or_more(st.integers(0, 3)), st.sampled_from([-1, 2**32, True, "zero", 1.5, [0, "1"]])),
+    "variant": mostly(st.sampled_from(["tiny", "a.b-c_d"]), ODD_NAMES),
+    "demos": mostly(DEMO_NAMES, ODD_NAMES),
+    "preset": mostly(st.sampled_from(["cpu", "paper"]), st.sampled_from(["x", ""])),
+    "set": mostly(st.dictionaries(st.sampled_from(["steps", "eval_episodes", "batch_size", "psi", "relabel"]),
+                                  st.sampled_from([50, 1, 0.005, "adaptive", "single"]), max_size=3),
+                  st.dictionaries(st.sampled_from(["bogus", "", "a=b", "sac.lr", "hidden", "steps"]),
+                                  st.sampled_from([-1, 1.5, "x", "none", True, [1, 2], float("nan")]), min_size=1,
+                                  max_size=2)),
+}
+SUITE_DEMO_KEYS = {
+    "env": mostly(st.sampled_from(["pick", "maze", "rope-v0", "pear/Maze-v0"]), st.sampled_from(["nope", ""])),
+    "episodes": mostly(st.sampled_from([1, 2, 100]), st.sampled_from([0, 101, -1, "x", 1.5])),
+    "seed": mostly(st.sampled_from([0, 3]), st.sampled_from([-1, 2**32, False])),
+    "noisy_share": mostly(st.sampled_from([0, 0.0, 0.25, 1]), st.sampled_from([1.5, -0.1, float("nan")])),
+    "noise_std": mostly(st.sampled_from([0.3, 0.1]), st.sampled_from([0, -1.0, float("inf")])),
+    "set": mostly(st.fixed_dictionaries({}, optional={"goal_mode": st.just("fixed")}),
+                  st.dictionaries(st.sampled_from(["obs_mode", "bogus"]), st.sampled_from(["state", 1]),
+                                  min_size=1, max_size=2)),
+}
+
+
+@st.composite
+def table(draw, keys: dict, needed: tuple[str, ...]) -> dict:
+    """A table of some of ``keys`` (those ``needed`` nearly always), now and then an unknown key."""
+    out = {k: draw(v) for k, v in keys.items() if draw(st.integers(0, 19)) < (19 if k in needed else 6)}
+    if draw(st.integers(0, 19)) == 19:
+        out[draw(TEXT)] = draw(ANY_TOML)
+    return out
+
+
+@st.composite
+def suite_file(draw) -> bytes:
+    """A suite file: mostly a TOML document of jobs and demo tables with odd values, now and then bytes."""
+    if draw(st.integers(0, 29)) == 29:
+        return draw(st.binary(max_size=20))
+    suite: dict = {}
+    if draw(st.booleans()):
+        suite["description"] = draw(mostly(TEXT, st.nothing()))
+    if draw(st.integers(0, 3)) == 3:
+        suite["preset"] = draw(SUITE_JOB_KEYS["preset"])
+    if draw(st.integers(0, 19)) < 19:
+        suite["jobs"] = draw(mostly(st.lists(table(SUITE_JOB_KEYS, ("env", "algo", "seed")), min_size=1, max_size=2),
+                                    st.just([])))
+    if draw(st.integers(0, 3)) < 3:
+        suite["demos"] = draw(mostly(st.dictionaries(DEMO_NAMES, table(SUITE_DEMO_KEYS, ("env",)), max_size=2),
+                                     st.dictionaries(ODD_NAMES, table(SUITE_DEMO_KEYS, ("env",)), max_size=2)))
+    if draw(st.integers(0, 19)) == 19:
+        suite[draw(TEXT)] = draw(ANY_TOML)
+    text = toml_document(suite)
+    tomllib.loads(text)  # the generator writes TOML: a parse error here is the serialiser's, not the sweep's
+    return text.encode()
+
+
+@fuzz(60)
+@given(text=suite_file())
+def test_suite_files(world, capsys, text):
+    case("suite files", suite_case, world, text, capsys)
+
+
+def suite_case(w, text: bytes, capsys) -> None:
+    """A valid plan (--list), then the same sweep past its --until (every job checked, none started), or one
+    line at exit 2 or 3; never a run folder, a lock or a demo file."""
+    fresh = scratch(w)
+    data, out, path = fresh / "data", fresh / "runs", fresh / "suite.toml"
+    data.mkdir()
+    for name in ("maze", "pick_two"):
+        shutil.copy2(w["maze"], data / f"{name}_demos.h5")
+    (data / "junk_demos.h5").write_bytes(b"not a demo file\n" * 4)
+    path.write_bytes(text)
+    before = digest(data)
+    argv = ["sweep", "--suite", path, "--out", out, "--data", data, "--json"]
+    listed, plan = call([*argv, "--list"], capsys)
+    checked, summary = call([*argv, "--until", "2000-01-01 00:00", "--workers", "1"], capsys)
+    assert listed in (0, 2, 3) and checked in (0, 2, 3), (text, listed, checked)
+    if listed == 0:
+        rows = json.loads(plan)
+        assert rows and all(Path(r["run_dir"]).parent == out.resolve() and r["command"][1:4] == ["-m", "pear_cli",
+                                                                                               "train"] for r in rows)
+        assert checked != 0 or json.loads(summary)["counts"]["not started"] == len(rows), text
+    else:
+        assert checked == listed, (text, listed, checked)
+    assert not out.exists() and digest(data) == before and sorted(p.name for p in data.iterdir()) == [
+        "junk_demos.h5", "maze_demos.h5", "pick_two_demos.h5"], text
 
 
 # ------------------------------------------------------------------------------------- damaged demo files

@@ -9,8 +9,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import h5py
 import pytest
 
+from pear.envs import resolve
 from test_sweep import ENV
 
 TINY = """
@@ -90,3 +92,53 @@ def test_a_bad_suite_is_one_line(tmp_path, text, message):
     proc = sweep("--suite", str(path), cwd=tmp_path, check=False)
     assert proc.returncode in (2, 3) and message in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+JOB = "[[jobs]]\nenv = 'pick'\nalgo = 'pear-bc'\nseed = {seed}\n{extra}"
+#: the registry's id of each env these tests name (versions change: a test never writes one down)
+ID = {name: resolve(name).env_id for name in ("pick", "maze", "rope", "rope-v0")}
+
+
+@pytest.mark.parametrize("text, message", [
+    (JOB.format(seed=0, extra="demos = 'nosuchdemos'\n"),
+     'number 1: demos "nosuchdemos" is neither a [demos.nosuchdemos] table nor an env'),
+    (JOB.format(seed=0, extra="demos = 'maze_two'\n[demos.maze_two]\nenv = 'maze'\nepisodes = 2\n"),
+     f'number 1: demos "maze_two" are demos of {ID["maze"]} ([demos.maze_two] collects env maze), but env pick is '
+     f'{ID["pick"]}'),
+    (JOB.format(seed="'zero'", extra=""), 'number 1: seed "zero" is not an integer or a list of integers'),
+    (JOB.format(seed="true", extra=""), "number 1: seed true is not an integer"),
+    (JOB.format(seed=0, extra="") + JOB.format(seed=1, extra="set = 'steps=50'\n"),
+     'number 2: set "steps=50" is not a table'),
+    (JOB.format(seed=0, extra="variant = '../up'\n"), 'number 1: variant "../up" is not a name'),
+    ("[[jobs]]\nenv = ['rope', 'rope-v0']\nalgo = 'pear-bc'\nseed = 0\ndemos = 'rope_ten'\n"
+     "[demos.rope_ten]\nenv = 'rope-v0'\nepisodes = 10\n", f"but env rope is {ID['rope']}"),
+    ("[[jobs]]\nenv = 'rope'\nalgo = 'pear-bc'\nseed = 0\ndemos = 'rope-v0'\n",
+     f"demos of {ID['rope-v0']} (the standard collection of env rope-v0), but env rope is {ID['rope']}"),
+    (JOB.format(seed=0, extra="demos = 'noisy'\n[demos.noisy]\nenv = 'pick'\nnoise_std = 0.3\n"),
+     "[demos.noisy]: noise_std needs noisy_share"),
+])
+def test_a_job_is_refused_before_it_reads_what_it_cannot_use(tmp_path, text, message):
+    """A job's every key is checked before any job starts: one line, exit 2, and nothing made (no run folder,
+    no lock, no demo file: no collection started)."""
+    (tmp_path / "suites").mkdir()
+    (tmp_path / "suites" / "x.toml").write_text(text)
+    proc = sweep("--suite", "suites/x.toml", cwd=tmp_path, check=False)
+    assert proc.returncode == 2 and proc.stderr.startswith("error: suites/x.toml: "), proc.stderr
+    assert message in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*")) == ["suites", "suites/x.toml"]
+
+
+def test_an_existing_demo_file_of_another_env_is_refused_before_any_job(tmp_path):
+    """Only the env the file records is read: a file of the maze under a pick job's demo name is refused."""
+    (tmp_path / "x.toml").write_text(JOB.format(seed=0, extra="demos = 'pick_two'\n[demos.pick_two]\nenv = 'pick'\n"))
+    (tmp_path / "data").mkdir()
+    with h5py.File(tmp_path / "data" / "pick_two_demos.h5", "w") as f:
+        f.create_group("data").attrs["env_args"] = json.dumps({"env_name": "maze", "env_id": ID["maze"]})
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    for extra in (["--list"], []):
+        proc = sweep("--suite", "x.toml", *extra, cwd=tmp_path, check=False)
+        assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+        assert proc.stderr.startswith('error: x.toml: [[jobs]] number 1: demos "pick_two": ') and \
+            f"holds demos of {ID['maze']}, but env pick is {ID['pick']}" in proc.stderr, proc.stderr
+    assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()} == before
+    assert not (tmp_path / "runs").exists()
