@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pear.envs import REGISTRY
 from pear.errors import UsageError
 from pear.learn.presets import resolve
 from pear.workflows.report_figures import ablation_axes
@@ -29,6 +30,8 @@ def make_run(root, env, algo, seed, finals, preset="cpu"):
     except UsageError:  # an env variant name (maze_fixed): the report labels it from env.json
         cfg = {"env": env, "algo": algo}
     (d / "config.json").write_text(json.dumps({**cfg, "seed": seed}))
+    if env in REGISTRY:  # as `pear train` records it: the env id, which names the version
+        (d / "env.json").write_text(json.dumps({"env": env, "env_id": REGISTRY[env].env_id, "env_kwargs": {}}))
     rows = [{"env_steps": 100 * (i + 1), "test_success": v, "nonstationarity": 1 - v} for i, v in enumerate(finals)]
     rows.append(dict(rows[-1], final=True))
     (d / "metrics.jsonl").write_text("\n".join(json.dumps(r) for r in rows) + "\n")
@@ -54,7 +57,7 @@ def test_summary_over_seeds_and_report_files(tmp_path, capsys):
     assert result["runs"] == 4
     for name in ("test_success_pick.png", "nonstationarity_pick.png", "summary.json", "summary.md"):
         assert (out / name).stat().st_size > 0
-    assert "pear-irl" in (out / "summary.md").read_text()
+    assert "PEAR-IRL · one segment" in (out / "summary.md").read_text()
 
 
 def test_table_has_train_success_paper_number_and_minutes(tmp_path):
@@ -71,15 +74,18 @@ def test_table_has_train_success_paper_number_and_minutes(tmp_path):
     assert row["paper"] == 0.79 and row["paper_protocol"] == "train"
     assert row["wall_time_s"] == pytest.approx(750.0) and row["wall_time_max_s"] == 900.0
     line = markdown_table([row]).splitlines()[-1]
-    assert "0.60 (0.50–0.70)" in line and "| 0.80 |" in line and "0.79 †" in line and "12.5 (15.0)" in line
-    wide = table_by_env([row, dict(row, env="maze", algo="pear-bc", paper=0.57, paper_protocol="test")]).splitlines()
-    assert wide[0].startswith("| env | pear-irl: test mean") and "pear-bc: test mean" in wide[0]
-    assert wide[2] == "| maze | – | – | – | – | 0.60 (0.50–0.70) ×2 | 0.80 | 0.57 | 12.5 |"
-    assert wide[3] == "| bin | 0.60 (0.50–0.70) ×2 | 0.80 | 0.79 † | 12.5 | – | – | – | – |"
-    narrow = table_algo_by_env([row, dict(row, env="maze", algo="bc", n=1, paper=None, paper_protocol="test")]).splitlines()
-    assert narrow[0] == "| algo | maze | bin |"
-    assert narrow[2] == "| pear-irl | – | 0.60 (0.50–0.70) ×2; train 0.80 [0.79 †] |"  # bin: the paper's is train
-    assert narrow[3] == "| bc | 0.60 ×1 | – |"
+    assert "| PEAR-IRL · one segment | 2 | 0.60, range 0.50–0.70, ×2 |" in line and "| 0.80 |" in line
+    assert "0.79 †" in line and "12.5 (15.0)" in line
+    wide = table_by_env([row, dict(row, env="maze", algo="pear-bc", method="PEAR-BC · one segment", paper=0.57,
+                                   paper_protocol="test")]).splitlines()
+    assert wide[0].startswith("| env | PEAR-IRL · one segment: test (paper) | train | min/run |")
+    assert wide[2] == "| maze | – | – | – | _0.60, range 0.50–0.70, ×2_ (0.57) | 0.80 | 12.5 |"
+    assert wide[3] == "| bin | _0.60, range 0.50–0.70, ×2_ (0.79 †) | 0.80 | 12.5 | – | – | – |"
+    narrow = table_algo_by_env([row, dict(row, env="maze", algo="bc", method="BC", n=1, paper=None,
+                                          paper_protocol="test")]).splitlines()
+    assert narrow[0] == "| method | maze | bin |"
+    assert narrow[2] == "| PEAR-IRL · one segment | – | _0.60, range 0.50–0.70, ×2_ (0.79 †); train 0.80 |"
+    assert narrow[3] == "| BC | _0.60 ×1_ | – |"
 
 
 def test_env_variants_are_separate_curves(tmp_path):
@@ -88,7 +94,8 @@ def test_env_variants_are_separate_curves(tmp_path):
     make_run(tmp_path / "runs", "maze_fixed", "pear-bc", 0, [0.3, 0.4])
     fixed = tmp_path / "runs" / "maze_fixed-pear-bc-s0"
     (fixed / "config.json").write_text(json.dumps({"env": "maze", "algo": "pear-bc", "seed": 0}))
-    (fixed / "env.json").write_text(json.dumps({"env": "maze", "env_kwargs": {"goal_mode": "fixed"}}))
+    (fixed / "env.json").write_text(json.dumps({"env": "maze", "env_id": REGISTRY["maze"].env_id,
+                                                "env_kwargs": {"goal_mode": "fixed"}}))
     rows = {r["env"]: r for r in summary(find_runs([tmp_path / "runs"]))}
     assert set(rows) == {"maze", "maze+goal_mode=fixed"}
     assert rows["maze"]["n"] == rows["maze+goal_mode=fixed"]["n"] == 1
@@ -243,11 +250,11 @@ def test_report_page_aggregates_ablations_and_provenance(tmp_path, capsys):
     for env in ("pick", "bin"):
         for seed, final in enumerate([0.0, 0.2, 0.4, 0.6, 1.0]):
             make_run(tmp_path / "runs", env, "pear-bc", seed, [0.1, final])
-    for seed, final in enumerate([0.3, 0.5]):  # an ablation: psi changed, two seeds
+    for seed, (final, psi) in enumerate([(0.3, 0.5), (0.5, 0.5), (0.7, 0.2)]):  # an ablation: psi changed, two arms
         make_run(tmp_path / "runs", "pick", "pear-bc", 10 + seed, [0.1, final])
         d = tmp_path / "runs" / f"pick-pear-bc-s{10 + seed}"
         cfg = json.loads((d / "config.json").read_text())
-        cfg["imitation"]["psi"] = 0.5
+        cfg["imitation"]["psi"] = psi
         (d / "config.json").write_text(json.dumps(cfg))
     start = {"argv": ["/x/pear_cli/__main__.py", "train", "--algo", "pear-bc"], "cpu_seconds": 90.0,
              "git": {"revision": "0123456789abcdef", "dirty": True},
@@ -269,7 +276,7 @@ def test_report_page_aggregates_ablations_and_provenance(tmp_path, capsys):
     names = {Path(f).name for f in result["figures"]}
     assert {"test_success_pick.png", "performance_profiles.png", "ablation_pick_pear-bc_psi.png"} <= names
     page = (out / "index.html").read_text()
-    assert "0.44 (0.00&ndash;1.00)" in page and "0.40 [" in page and "0123456789 (dirty)" in page
+    assert "0.44 [0." in page and "0.40 [" in page and "0123456789 (dirty)" in page
     assert "pear train --algo pear-bc" in page and "Test CPU, 2 CPUs, 1 thread(s)" in page
     for img in re.findall(r'src="([^"]+)"', page):
         assert (out / img).exists()

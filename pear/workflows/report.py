@@ -8,16 +8,17 @@ over tasks, non-stationarity and subgoals-per-demo curves, ablation figures, sub
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any, Iterable
 
 from pear.outputs import atomic_output, check_output
-from pear.workflows.report_figures import (plot_ablations, plot_curves, plot_demo_segments, plot_intervals, plot_profiles,
-                                           plot_relabel, subgoal_picture)
+from pear.workflows.report_figures import (page_colours, plot_ablations, plot_curves, plot_demo_segments, plot_intervals,
+                                           plot_profiles, plot_relabel, subgoal_picture)
 from pear.workflows.report_page import write_page
-from pear.workflows.report_runs import find_runs
-from pear.workflows.report_stats import (improvement, markdown_table, summary, table_algo_by_env, table_by_env, table_grid,
-                                         table_relabel, task_aggregates)
+from pear.workflows.report_runs import find_runs, group
+from pear.workflows.report_stats import (findings, improvement, markdown_table, summary, table_algo_by_env, table_by_env,
+                                         table_cuts, table_grid, table_headline, table_relabel, task_aggregates)
 
 
 #: what each figure of the report shows, and which of the paper's figures it corresponds to
@@ -36,11 +37,11 @@ CAPTIONS = {
     "segments": "Demo 0's achieved goals (its two widest coordinates), cut into segments (one colour each) at the "
                 "first, two middle and the last re-population of D_g; crosses mark the subgoals in order.",
     "intervals": "IQM and mean of the final test success over every (seed, env) run per method, with rliable's "
-                 "stratified-bootstrap 95% confidence intervals; only methods with three seeds or more on the "
-                 "same envs.",
-    "profiles": "Performance profiles (rliable): the fraction of runs, over every seed and env, whose final test "
-                "success exceeds tau, with stratified-bootstrap 95% bands; a curve above another is better "
-                "on more tasks.",
+                 "stratified-bootstrap 95% confidence intervals: PEAR's cuts (every method where there are none) "
+                 "on the paper's envs where each has three seeds or more.",
+    "profiles": "Performance profiles (rliable) of the same methods on the same envs: the fraction of runs, over "
+                "every seed and env, whose final test success exceeds tau, with stratified-bootstrap 95% bands; a "
+                "curve above another is better on more tasks.",
     "subgoals": "Subgoals the high level proposes on one test configuration at the start, middle and end of "
                 "training (the paper's \"Subgoal evolution\" figure): goal red, start yellow, subgoals in the "
                 "order proposed (light to dark blue), where the low level got after c steps green; the arm is "
@@ -63,26 +64,33 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite:
     out_dir = Path(out_dir)
     check_output(out_dir, overwrite=overwrite, inputs=roots, kind="dir")
     runs = find_runs(roots)
+    # one colour per method name for every figure of the page
+    colours = page_colours([members[0].method for members in group(runs).values()])
     with atomic_output(out_dir, overwrite=overwrite, inputs=roots, kind="dir", merge=True) as tmp:
         tmp.mkdir()
         # (section, path, caption): a section is an env, or "" for the figures over all envs
-        figures: list[tuple[str, Path, str]] = [(e, f, CAPTIONS["test_success"]) for e, f in plot_curves(runs, tmp)]
+        figures: list[tuple[str, Path, str]] = [(e, f, CAPTIONS["test_success"]) for e, f in plot_curves(runs, tmp, colours)]
         if any(r.get("nonstationarity") is not None for run in runs for r in run.rows):
-            figures += [(e, f, CAPTIONS["nonstationarity"]) for e, f in plot_curves(runs, tmp, "nonstationarity")]
-        figures += [(e, f, CAPTIONS["relabel"]) for e, f in plot_relabel(runs, tmp)]
+            figures += [(e, f, CAPTIONS["nonstationarity"])
+                        for e, f in plot_curves(runs, tmp, colours, "nonstationarity")]
+        figures += [(e, f, CAPTIONS["relabel"]) for e, f in plot_relabel(runs, tmp, colours)]
         figures += [(e, f, CAPTIONS["segments"]) for e, f in plot_demo_segments(runs, tmp)]
-        for made, caption in ((plot_profiles(runs, tmp), CAPTIONS["profiles"]),
-                              (plot_intervals(runs, tmp), CAPTIONS["intervals"])):
+        for made, caption in ((plot_intervals(runs, tmp, colours), CAPTIONS["intervals"]),
+                              (plot_profiles(runs, tmp, colours), CAPTIONS["profiles"])):
             if made is not None:
                 figures.append(("", made, caption))
-        ablations = plot_ablations(runs, tmp)
+        ablations = plot_ablations(runs, tmp, colours)
         rows, aggregates, better = summary(runs), task_aggregates(runs), improvement(runs)
+        # the run folders, relative to the report, so that its tables can be checked against them
+        folders = sorted(os.path.relpath(r.path, out_dir) for r in runs)
         (tmp / "summary.json").write_text(json.dumps({"rows": rows, "aggregates": aggregates,
-                                                      "probability_of_improvement": better}, indent=2))
-        (tmp / "summary.md").write_text(markdown_table(rows))
-        (tmp / "table_grid.md").write_text(table_grid(rows))
-        (tmp / "table_by_env.md").write_text(table_by_env(rows))
-        (tmp / "table_algo_by_env.md").write_text(table_algo_by_env(rows))
+                                                      "probability_of_improvement": better, "runs": folders}, indent=2))
+        tables = {"summary.md": markdown_table(rows), "table_grid.md": table_grid(rows),
+                  "table_by_env.md": table_by_env(rows), "table_algo_by_env.md": table_algo_by_env(rows),
+                  "table_headline.md": table_headline(rows), "table_cuts.md": table_cuts(rows),
+                  "findings.md": findings(rows)}
+        for name, text in tables.items():
+            (tmp / name).write_text(text)
         relabel = table_relabel(runs)
         if relabel:
             (tmp / "table_relabel.md").write_text(relabel)
@@ -92,16 +100,17 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite:
                 if (r.path / "checkpoint.pt").exists():
                     name = f"subgoals_{r.env}_{r.algo}_s{r.seed}.png"
                     pictures.append(subgoal_picture(r.path, tmp / name, **subgoals))
-        write_page(tmp / "index.html", runs, rows, aggregates, figures, ablations,
+        write_page(tmp / "index.html", runs, rows, aggregates, figures, ablations, colours,
                    [(Path(p["picture"]), CAPTIONS["subgoals"], p) for p in pictures], title=out_dir.name,
                    run_paths_from=out_dir, improvement=better)
     final = lambda p: str(out_dir / Path(p).name)  # noqa: E731 (the temporary folder is renamed into place)
     for p in pictures:
         p["picture"] = final(p["picture"])
     result = {"runs": len(runs), "summary": rows, "aggregates": aggregates,
-              "figures": [final(f) for _, f, _ in figures + ablations] + [p["picture"] for p in pictures],
-              "tables": [final("summary.json"), final("summary.md"), final("table_grid.md"), final("table_by_env.md"),
-                         final("table_algo_by_env.md")] + ([final("table_relabel.md")] if relabel else []),
+              "figures": [final(f) for _, f, _ in figures] + [final(a["path"]) for a in ablations]
+                         + [p["picture"] for p in pictures],
+              "tables": [final("summary.json")] + [final(name) for name in tables]
+                        + ([final("table_relabel.md")] if relabel else []),
               "page": final("index.html")}
     if subgoals is not None:
         result["subgoal_pictures"] = pictures

@@ -11,8 +11,9 @@ import numpy as np
 
 from pear.errors import DataError, UsageError
 from pear.learn.run_folder import DEMO0_FILE, METRICS, read_json
-from pear.workflows.report_runs import RELABEL_PREFIX, Run, group, paper_success, relabel_entries, value_key
-from pear.workflows.report_stats import MIN_SEEDS_CI, PEAR_LABELS, aligned, chosen_entries, score_matrices
+from pear.workflows.report_runs import (CUT_FIELDS, RELABEL_PREFIX, Run, group, paper_order, paper_success, relabel_entries,
+                                       value_key)
+from pear.workflows.report_stats import PEAR_LABELS, aligned, chosen_entries
 
 
 def _pyplot():
@@ -28,7 +29,7 @@ def _thousands():
     """Axis labels in thousands (50k, 150k): full step counts overlap on a narrow axis."""
     from matplotlib.ticker import FuncFormatter
 
-    return FuncFormatter(lambda x, _: f"{x / 1000:g}k" if x else "0")
+    return FuncFormatter(lambda x, _: "0" if abs(x) < 0.5 else f"{x / 1000:g}k" if abs(x) >= 1000 else f"{x:g}")
 
 
 #: the y axis of each curve's metric
@@ -36,107 +37,140 @@ YLABELS = {"test_success": "test success rate (held-out configurations)",
            "train_success": "train success rate (training configurations)",
            "nonstationarity": "subgoal distance after c steps",
            "relabel/subgoals_mean": "subgoals per demo in D_g (mean)"}
+#: the same, short enough for a small multiple's panel
+SHORT_YLABELS = {"test_success": "test success", "train_success": "train success",
+                 "nonstationarity": "subgoal distance", "relabel/subgoals_mean": "subgoals per demo"}
 
 
-#: one fixed colour per method in every figure of every report: PEAR's two first, then the paper's baselines
-BASE_COLOURS = {"pear-irl": "#1f77b4", "pear-bc": "#ff7f0e", "rpl": "#2ca02c", "hac": "#d62728", "raps": "#9467bd",
-                "dac": "#8c564b", "hier": "#e377c2", "hier-neg": "#7f7f7f", "flat": "#bcbd22", "bc": "#17becf"}
-#: the colours of every other label (variants, ablation algorithms), chosen by a hash of the label
-VARIANT_COLOURS = ("#393b79", "#637939", "#8c6d31", "#843c39", "#7b4173", "#5254a3", "#b5cf6b", "#e7ba52",
-                   "#ad494a", "#a55194", "#636363", "#9c9ede", "#cedb9c", "#e7969c", "#de9ed6", "#bd9e39")
+#: one fixed colour per method name in every figure of every report: PEAR's cuts, the paper's baselines, plain BC
+PALETTE = {"PEAR-IRL · one segment": "#1f77b4", "PEAR-BC · one segment": "#ff7f0e",
+           "PEAR-IRL · window c (authors' code)": "#17becf", "PEAR-BC · window c (authors' code)": "#8c564b",
+           "PEAR-IRL · adaptive (reach 20)": "#393b79", "PEAR-BC · adaptive (reach 20)": "#e7ba52",
+           "RPL": "#2ca02c", "HAC": "#d62728", "RAPS": "#9467bd", "DAC": "#bcbd22", "HIER": "#e377c2",
+           "HIER-NEG": "#7b4173", "flat SAC+HER": "#637939", "BC": "#222222"}
+#: the reference curve of small multiples and the paper-free bands: no method is drawn in it
+REFERENCE_GREY = "#9a9a9a"
 #: the most curves one axis holds; more go into small multiples
 MAX_CURVES = 6
 
 
-def method_colour(label: str, taken: Iterable[str] = ()) -> str:
-    """The colour of a method's label: fixed for the paper's methods, else from a hash of the label, the
-    next free one where another curve of the same axis (``taken``) has it already."""
-    if label in BASE_COLOURS:
-        return BASE_COLOURS[label]
-    taken = set(taken)
-    start = zlib.crc32(label.encode())
-    for k in range(len(VARIANT_COLOURS)):
-        colour = VARIANT_COLOURS[(start + k) % len(VARIANT_COLOURS)]
-        if colour not in taken:
-            return colour
-    return VARIANT_COLOURS[start % len(VARIANT_COLOURS)]
+def extra_colours(n: int) -> list[str]:
+    """n colours for the names PALETTE lacks, far apart in hue one after the other (the golden angle), never
+    grey, at two lightnesses."""
+    from matplotlib.colors import hsv_to_rgb, to_hex
+
+    return [to_hex(hsv_to_rgb(((0.11 + 0.618034 * k) % 1.0, 0.75, 0.85 if k % 2 else 0.6))) for k in range(n)]
 
 
-def axis_colours(labels: Sequence[str]) -> dict[str, str]:
-    """Colours of the labels drawn on one axis: the fixed ones first, then the others without clashes."""
-    out = {label: BASE_COLOURS[label] for label in labels if label in BASE_COLOURS}
-    for label in labels:
-        if label not in out:
-            out[label] = method_colour(label, out.values())
+def page_colours(names: Sequence[str]) -> dict[str, str]:
+    """The colour of every method name of one page: PALETTE's where it has one, the others in the order
+    given from :func:`extra_colours`, none twice and none the reference grey; every figure of the page takes
+    these."""
+    out = {n: PALETTE[n] for n in names if n in PALETTE}
+    free = iter(c for c in extra_colours(len(names) + len(PALETTE)) if c not in out.values())
+    for n in dict.fromkeys(names):
+        if n not in out:
+            out[n] = next(free)
     return out
 
 
-def _draw_curve(ax, steps: np.ndarray, vals: np.ndarray, label: str, colour: str, n: int) -> None:
+def _draw_curve(ax, steps: np.ndarray, vals: np.ndarray, label: str, colour: str, n: int, bold: bool = False) -> None:
+    """Mean line and min-max band over seeds; a series of one or two points gets markers (a line of one
+    point draws nothing)."""
     mean = vals.mean(0)
-    pear = label in PEAR_LABELS  # PEAR itself stands out: thicker, on top
     # the end value in the legend: curves that coincide (several methods at 0) stay readable there
-    ax.plot(steps, mean, color=colour, lw=2.4 if pear else 1.4, zorder=3 if pear else 2,
-            label=f"{label} (n={n}, end {mean[-1]:.2f})")
+    ax.plot(steps, mean, color=colour, lw=2.4 if bold else 1.5, zorder=3 if bold else 2,
+            marker="o" if len(steps) < 3 else None, ms=5, label=f"{label} (n={n}, end {mean[-1]:.2f})")
     ax.fill_between(steps, vals.min(0), vals.max(0), color=colour, alpha=0.18, lw=0)
 
 
-def _style_axis(ax, key: str) -> None:
+def _style_axis(ax, key: str, steps: Iterable[float] = ()) -> None:
     ax.xaxis.set_major_formatter(_thousands())
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(5))
+    steps = list(steps)
+    if steps and max(steps) == min(steps):  # one step: an axis around it, not a span of 1e-4 around 0
+        ax.set_xlim(min(steps) - 1000, max(steps) + 1000)
     if key.endswith("success"):
         ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
 
 
-def _plot_groups(groups: list[tuple[str, list[Run]]], key: str, title: str, path: Path,
-                 paper: dict[str, float] | None = None, colours: dict[str, str] | None = None) -> Path | None:
-    """One figure: for each (label, runs) the mean curve over seeds and its min-max band, each label in its
-    fixed colour (or ``colours``), the paper's number (``paper``: label -> success) a dashed line in the
-    same colour. Up to MAX_CURVES curves share one axis; more go into small multiples, one panel per label
-    with the first label (the preset, or PEAR) in grey on every panel for reference. The legend sits
-    below the axes."""
+def _wrap(text: str, width: int = 30) -> str:
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, width, break_on_hyphens=False)) or text
+
+
+def _plot_groups(groups: list[tuple[str, list[Run]]], key: str, title: str, path: Path, colours: dict[str, str],
+                 paper: dict[str, float] | None = None, reference: str | None = None) -> Path | None:
+    """One figure: for each (label, runs) the mean curve over seeds and its min-max band in its name's colour
+    (``colours``), the paper's number (``paper``: label -> success) a dashed line in the same colour. Up to
+    MAX_CURVES curves share one axis, their legend below it; more go into small multiples, one panel per
+    label with ``reference`` (the base method; by default the first label) in grey on every other panel."""
     curves = [(label, members, *aligned(members, key)) for label, members in groups]
     curves = [c for c in curves if len(c[2])]
     if not curves:
         return None
     plt = _pyplot()
-    colours = colours or axis_colours([c[0] for c in curves])
     paper = paper or {}
+    name = {label: members[0].method for label, members, _, _ in curves}
     if len(curves) <= MAX_CURVES:
         fig, ax = plt.subplots(figsize=(6.4, 3.8))
+        drawn = set()  # the paper's number once per algorithm, in its first cut's colour
         for label, members, steps, vals in curves:
-            _draw_curve(ax, steps, vals, label, colours[label], len(members))
-            if label in paper:
-                ax.axhline(paper[label], color=colours[label], ls="--", lw=1, label=f"{label}: paper {paper[label]:.2f}")
+            _draw_curve(ax, steps, vals, name[label], colours[name[label]], len(members), bold=label in PEAR_LABELS)
+            algo = label.split("+")[0]
+            if label in paper and algo not in drawn:
+                drawn.add(algo)
+                ax.axhline(paper[label], color=colours[name[label]], ls="--", lw=1,
+                           label=f"{name[label].split(' · ')[0]}: paper {paper[label]:.2f}")
         ax.set_xlabel("environment steps")
-        ax.set_ylabel(YLABELS.get(key, key))
+        ax.set_ylabel(_wrap(YLABELS.get(key, key), 34))
         ax.set_title(title)
-        _style_axis(ax, key)
-        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.2), frameon=False, ncol=2)
+        _style_axis(ax, key, [s for c in curves for s in c[2]])
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.2), frameon=False, ncol=1)
     else:
-        cols = 4
+        cols = 3
         rows = -(-len(curves) // cols)
-        fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.5 * rows), sharex=True, sharey=True, squeeze=False)
-        ref_label, ref_members, ref_steps, ref_vals = curves[0]
-        for ax, (label, members, steps, vals) in zip(axes.flat, curves):
-            if label != ref_label:
-                ax.plot(ref_steps, ref_vals.mean(0), color="0.6", lw=1.2, label=f"{ref_label} (reference)")
-            _draw_curve(ax, steps, vals, label, colours[label], len(members))
+        fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 2.9 * rows), sharex=True, sharey=True, squeeze=False,
+                                 layout="constrained")
+        fig.get_layout_engine().set(h_pad=0.15, w_pad=0.08)  # room between a panel's lowest tick and the next one's
+        ref = next((c for c in curves if c[0] == reference), curves[0])
+        for k, (ax, (label, members, steps, vals)) in enumerate(zip(axes.flat, curves)):
+            if label != ref[0]:
+                ax.plot(ref[2], ref[3].mean(0), color=REFERENCE_GREY, lw=1.2, marker="o" if len(ref[2]) < 3 else None)
+            _draw_curve(ax, steps, vals, name[label], colours[name[label]], len(members))
             if label in paper:
-                ax.axhline(paper[label], color=colours[label], ls="--", lw=1)
-            ax.set_title(f"{label}\n(n={len(members)}, end {vals.mean(0)[-1]:.2f})", fontsize=8)
+                ax.axhline(paper[label], color=colours[name[label]], ls="--", lw=1)
+            ax.set_title(_wrap(f"{name[label]} (n={len(members)}, end {vals.mean(0)[-1]:.2f})", 44), fontsize=8)
             ax.tick_params(labelsize=7)
-            _style_axis(ax, key)
+            if k % cols == 0:
+                ax.set_ylabel(SHORT_YLABELS.get(key, key), fontsize=8)
+            if k // cols == rows - 1 or k + cols >= len(curves):
+                ax.set_xlabel("environment steps", fontsize=8)
+                ax.tick_params(labelbottom=True)
+            _style_axis(ax, key, [s for c in curves for s in c[2]])
         for ax in list(axes.flat)[len(curves):]:
             ax.set_axis_off()
-        fig.suptitle(f"{title}: {YLABELS.get(key, key)} over environment steps; grey: {ref_label}", fontsize=10)
-        fig.tight_layout()
+        fig.suptitle(_wrap(f"{title}: {YLABELS.get(key, key)}; grey: {name[ref[0]]}"
+                           + ("; dashed: the paper's number" if paper else ""), 110), fontsize=10)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 
 
-def plot_curves(runs: list[Run], out_dir: Path, key: str = "test_success") -> list[tuple[str, Path]]:
-    """One figure per env, (env, path): mean line and min-max band over seeds, one fixed colour per method,
+def reference_label(labels: Sequence[str]) -> str | None:
+    """The base method a page compares against: PEAR-IRL as the preset runs it where present, else the label
+    with the fewest changed fields (the paper's order first)."""
+    if not labels:
+        return None
+    return "pear-irl" if "pear-irl" in labels else min(labels, key=lambda a: (a.count("+"), paper_order(a)))
+
+
+def plot_curves(runs: list[Run], out_dir: Path, colours: dict[str, str], key: str = "test_success") -> list[tuple[str, Path]]:
+    """One figure per env, (env, path): mean line and min-max band over seeds, each method in its colour,
     the paper's number dashed (success curves)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     by_env: dict[str, list[tuple[str, list[Run]]]] = {}
@@ -149,15 +183,18 @@ def plot_curves(runs: list[Run], out_dir: Path, key: str = "test_success") -> li
         numbers = {label: paper_success(env, label) for label in labels}
         return {label: v for label, v in numbers.items() if v is not None}
 
-    written = [(env, _plot_groups(algos, key, env, out_dir / f"{key.replace('/', '_')}_{env}.png",
-                                  paper(env, [a for a, _ in algos]))) for env, algos in by_env.items()]
+    written = []
+    for env, algos in by_env.items():
+        labels = [a for a, _ in algos]
+        written.append((env, _plot_groups(algos, key, env, out_dir / f"{key.replace('/', '_')}_{env}.png", colours,
+                                          paper(env, labels), reference_label(labels))))
     return [(env, w) for env, w in written if w is not None]
 
 
-def plot_relabel(runs: list[Run], out_dir: Path) -> list[tuple[str, Path]]:
+def plot_relabel(runs: list[Run], out_dir: Path, colours: dict[str, str]) -> list[tuple[str, Path]]:
     """One figure per env whose runs logged re-populations: mean subgoals per demo over training."""
     logged = [r for r in runs if relabel_entries(r)]
-    return plot_curves(logged, out_dir, RELABEL_PREFIX + "subgoals_mean") if logged else []
+    return plot_curves(logged, out_dir, colours, RELABEL_PREFIX + "subgoals_mean") if logged else []
 
 
 def demo_segments_picture(run: Run, out: Path) -> Path | None:
@@ -179,7 +216,7 @@ def demo_segments_picture(run: Run, out: Path) -> Path | None:
     axes_idx = np.argsort(-np.ptp(ag, axis=0))[:2] if ag.shape[1] >= 2 else np.array([0, 0])
     chosen = chosen_entries(entries)
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(chosen), figsize=(3.2 * len(chosen), 3.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(chosen), figsize=(3.2 * len(chosen), 3.6), squeeze=False, layout="constrained")
     x, y = ag[:, axes_idx[0]], ag[:, axes_idx[1]]
     for ax, e in zip(axes[0], chosen):
         cuts = e["demo0_subgoals"]
@@ -199,7 +236,7 @@ def demo_segments_picture(run: Run, out: Path) -> Path | None:
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.2), frameon=False, ncol=3)
-    fig.suptitle(f"{run.env}: {run.algo} seed {run.seed}, demo 0 ({len(ag) - 1} steps) cut into subgoals", fontsize=10)
+    fig.suptitle(f"{run.env}: {run.method}, seed {run.seed}, demo 0 ({len(ag) - 1} steps) cut into subgoals", fontsize=10)
     fig.savefig(out, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return out
@@ -216,110 +253,149 @@ def plot_demo_segments(runs: list[Run], out_dir: Path) -> list[tuple[str, Path]]
     return written
 
 
+#: the factor name of a PEAR method's cut (its relabel fields together)
+CUT_FACTOR = "relabeling"
+
+
+def _factors(label: str) -> tuple[str, list[str], list[str]]:
+    """(algo, the label's cut fields, its other changed fields) of a label."""
+    algo, *diffs = label.split("+")
+    cut = [d for d in diffs if algo.startswith("pear-") and d.split("=", 1)[0] in CUT_FIELDS]
+    return algo, cut, [d for d in diffs if d not in cut]
+
+
 def ablation_axes(runs: list[Run]) -> dict[tuple[str, str, str], list[tuple[str, list[Run]]]]:
-    """(env, base, field) -> the base's runs and the runs that change only that field from it, by value: one
-    ablation figure each. The base is the preset, or the preset with other fields changed where at least two
-    runs share those changes and differ in the field (a sweep of q_thresh, all with relabel_normalize=false)."""
+    """(env, base, factor) -> the base's runs first (where it ran) and the runs that change only that factor
+    from it: one ablation each, kept with two arms or more (one arm is a pair, not an ablation). A factor is a
+    changed field, or a PEAR method's cut (:data:`CUT_FACTOR`: its relabel fields together). The base is the
+    preset, or the preset with other fields changed (a sweep of q_thresh, all with relabel_normalize=false)."""
     axes: dict[tuple[str, str, str], list[tuple[str, list[Run]]]] = {}
     groups = group(runs)
     for (env, label), members in groups.items():
-        algo, *diffs = label.split("+")
-        for i, diff in enumerate(diffs):
-            base = "+".join([algo, *diffs[:i], *diffs[i + 1:]])
+        algo, cut, rest = _factors(label)
+        if cut:
+            axes.setdefault((env, "+".join([algo, *rest]), CUT_FACTOR), []).append((label, members))
+        for diff in rest:
+            base = "+".join([algo, *(d for d in label.split("+")[1:] if d != diff)])
             axes.setdefault((env, base, diff.split("=", 1)[0]), []).append((label, members))
     for (env, base, _), entries in axes.items():
         if (env, base) in groups:
             entries.insert(0, (base, groups[(env, base)]))
-    return {key: entries for key, entries in axes.items() if "+" not in key[1] or len(entries) >= 2}
+    return {key: entries for key, entries in axes.items() if len([e for e in entries if e[0] != key[1]]) >= 2}
 
 
-def _swept_value(label: str, name: str) -> str:
-    return next(d.split("=", 1)[1] for d in label.split("+")[1:] if d.split("=", 1)[0] == name)
+def factor_value(label: str, members: list[Run], factor: str) -> str:
+    """The value an arm of an ablation sets its factor to: the cut in words, or the field's value."""
+    if factor == CUT_FACTOR:
+        return members[0].cut
+    return next(d.split("=", 1)[1] for d in label.split("+")[1:] if d.split("=", 1)[0] == factor)
 
 
 def identical_curves(entries: list[tuple[str, list[Run]]], key: str = "test_success") -> list[list[str]]:
-    """Groups of labels whose curves are the same point for point on every seed (they draw as one line)."""
+    """Groups of method names whose curves are the same point for point on every seed (they draw as one line)."""
     seen: dict[tuple, list[str]] = {}
-    for label, members in entries:
+    for _, members in entries:
         curve = tuple((r.seed, *(tuple(v) for v in r.series(key))) for r in members)
-        seen.setdefault(curve, []).append(label)
-    return [labels for labels in seen.values() if len(labels) > 1]
+        seen.setdefault(curve, []).append(members[0].method)
+    return [names for names in seen.values() if len(names) > 1]
 
 
-def plot_ablations(runs: list[Run], out_dir: Path) -> list[tuple[str, Path, str]]:
-    """One figure per ablation axis (:func:`ablation_axes`), with its caption: the curves in a graded colour
-    in the swept value's order (the base in its method's colour), and beside them the final test success against the
-    value (mean and min-max over seeds; the base as a grey band). Identical curves are named in the caption."""
-    from matplotlib import colormaps
+def plot_ablations(runs: list[Run], out_dir: Path, colours: dict[str, str]) -> list[dict[str, Any]]:
+    """One figure and one table per ablation (:func:`ablation_axes`): the curves of the base (thick, "base")
+    and its arms, each in its name's colour, and beside them the final test success against the factor's
+    value (mean and min-max over seeds; the base's range a grey band). Each entry: env, base, factor, path,
+    caption and the table's rows (value, method, the summary cell, Δ of the mean from the base's)."""
+    from pear.workflows.report_stats import MIN_SEEDS_CI, mean_ci
 
     out = []
     plt = _pyplot()
-    for (env, base, name), entries in sorted(ablation_axes(runs).items()):
+    for (env, base, factor), entries in sorted(ablation_axes(runs).items(), key=lambda kv: (paper_order(kv[0][0]),
+                                                                                               paper_order(kv[0][1]), kv[0][2])):
         base_entry = [(label, m) for label, m in entries if label == base]
         swept = sorted([(label, m) for label, m in entries if label != base],
-                       key=lambda e: value_key(_swept_value(e[0], name)))
-        if not swept:
-            continue
-        shades = colormaps["viridis"](np.linspace(0.0, 0.85, len(swept)))
-        colours = {label: matplotlib_hex(c) for (label, _), c in zip(swept, shades)}
-        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10.5, 3.8), gridspec_kw={"width_ratios": [1.5, 1]})
+                       key=lambda e: value_key(factor_value(e[0], e[1], factor)))
+        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10.5, 4.0), gridspec_kw={"width_ratios": [1.5, 1]},
+                                      layout="constrained")
         for label, members in base_entry + swept:
             steps, vals = aligned(members, "test_success")
             if len(steps):
-                _draw_curve(ax, steps, vals, label, colours.get(label) or method_colour(label), len(members))
+                _draw_curve(ax, steps, vals, members[0].method + (" (base)" if label == base else ""),
+                            colours[members[0].method], len(members), bold=label == base)
+        base_name = base_entry[0][1][0].method if base_entry else base
         ax.set_xlabel("environment steps")
-        ax.set_ylabel(YLABELS["test_success"])
-        ax.set_title(f"{env}: {base}, {name}", fontsize=10)
-        _style_axis(ax, "test_success")
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.2), frameon=False, ncol=2)
-        values = [_swept_value(label, name) for label, _ in swept]
+        ax.set_ylabel("test success")
+        ax.set_title(_wrap(f"{env}: {base_name}, {factor}", 70), fontsize=10)
+        _style_axis(ax, "test_success", [s for _, m in base_entry + swept for r in m for s in r.series("test_success")[0]])
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.2), frameon=False, ncol=1)
+        values = [factor_value(label, m, factor) for label, m in swept]
         finals = [np.array([r.final() for r in members]) for _, members in swept]
         numeric = all(value_key(v)[0] == 0 for v in values)
         xs = [float(v) for v in values] if numeric else list(range(len(values)))
-        for x, f, c in zip(xs, finals, shades):
-            ax2.errorbar([x], [f.mean()], yerr=[[f.mean() - f.min()], [f.max() - f.mean()]], fmt="o", color=c, capsize=3)
-        if base_entry:
-            bf = np.array([r.final() for r in base_entry[0][1]])
-            ax2.axhspan(bf.min(), bf.max(), color="0.85", zorder=0)
-            ax2.axhline(bf.mean(), color="0.4", lw=1)
+        for x, f, (_, members) in zip(xs, finals, swept):
+            ax2.errorbar([x], [f.mean()], yerr=[[f.mean() - f.min()], [f.max() - f.mean()]], fmt="o",
+                         color=colours[members[0].method], capsize=3)
+        bf = np.array([r.final() for r in base_entry[0][1]]) if base_entry else None
+        if bf is not None:
+            ax2.axhspan(bf.min() - 0.005, bf.max() + 0.005, color="0.88", zorder=0)
+            ax2.axhline(bf.mean(), color=REFERENCE_GREY, lw=1)
         if numeric and len(xs) > 1 and min(xs) > 0 and max(xs) / min(xs) >= 20:
             ax2.set_xscale("log")
         if not numeric:
-            ax2.set_xticks(xs, values, fontsize=7)
-        ax2.set_xlabel(name)
+            ax2.set_xticks(xs, [_wrap(v, 14) for v in values], fontsize=7)
+            ax2.set_xlim(-0.5, len(xs) - 0.5)
+        ax2.set_xlabel(factor)
         ax2.set_ylabel("final test success")
         ax2.set_ylim(-0.02, 1.02)
         ax2.grid(alpha=0.3)
-        path = out_dir / f"ablation_{env}_{base}_{name}.png"
+        path = out_dir / f"ablation_{env}_{base}_{factor}.png"
         fig.savefig(path, dpi=110, bbox_inches="tight")
         plt.close(fig)
+        table = []
+        for label, members in base_entry + swept:
+            f = np.array([r.final() for r in members])
+            table.append({"value": factor_value(label, members, factor) if label != base or factor == CUT_FACTOR else "base",
+                          "method": members[0].method, "base": label == base, "n": len(f), "mean": float(f.mean()),
+                          "min": float(f.min()), "max": float(f.max()),
+                          "mean_ci95": list(mean_ci(f)) if len(f) >= MIN_SEEDS_CI else None,
+                          "delta": None if bf is None or label == base else float(f.mean() - bf.mean())})
         same = identical_curves(base_entry + swept)
-        note = "".join(f" Identical curves (drawn as one line): {' = '.join(labels)}." for labels in same)
-        out.append((env, path, f"{base} on {env} with {name} changed: test success over training (mean line, min-max "
-                          f"band over seeds; colours graded by {name}, the base in its own colour) and the final test "
-                          f"success against {name} (the base's mean and range in grey).{note}"))
+        note = "".join(f" Identical curves (drawn as one line): {' = '.join(names)}." for names in same)
+        out.append({"env": env, "base": base, "base_method": base_name, "factor": factor, "path": path, "rows": table,
+                    "caption": f"{base_name} on {env} with {factor} changed: test success over training (mean line, "
+                               f"min-max band over seeds; the base thick) and the final test success against {factor} "
+                               f"(the base's mean and range in grey).{note}"})
     return out
 
 
-def plot_intervals(runs: list[Run], out_dir: Path, key: str = "test_success") -> Path | None:
-    """rliable's aggregate interval plot: IQM and mean over every (seed, env) final score per method, with
-    stratified-bootstrap 95% CIs, for the methods with MIN_SEEDS_CI seeds on two or more envs."""
+def plot_intervals(runs: list[Run], out_dir: Path, colours: dict[str, str], key: str = "test_success") -> Path | None:
+    """rliable's aggregate interval plot, laid out by its own helper with room for its labels: IQM and mean over
+    every (seed, env) final score of the methods of one comparison (:func:`comparison`), with
+    stratified-bootstrap 95% CIs."""
     from rliable import library as rly
     from rliable import metrics, plot_utils
 
-    scores = {a: m for a, (_, seeds, m) in score_matrices(runs, key).items() if len(seeds) >= MIN_SEEDS_CI}
+    from pear.workflows.report_stats import comparison
+
+    scores, envs = comparison(runs, key)
     if not scores:
         return None
     np.random.seed(0)
     points, cis = rly.get_interval_estimates(
         scores, lambda x: np.array([metrics.aggregate_iqm(x), metrics.aggregate_mean(x)]), reps=2000)
     plt = _pyplot()
+    names = {a: group(runs)[(envs[0], a)][0].method for a in scores}
     labels = list(scores)
-    fig, axes = plot_utils.plot_interval_estimates(points, cis, metric_names=["IQM", "mean"], algorithms=labels,
-                                                  colors=axis_colours(labels), xlabel="final test success",
-                                                  subfigure_width=3.4, row_height=0.42)
-    fig.suptitle("over envs: " + "; ".join(f"{a} {scores[a].shape[1]} envs x {len(scores[a])} seeds" for a in labels),
-                 fontsize=8, y=1.02)
+    fig, axes = plot_utils.plot_interval_estimates(
+        {names[a]: points[a] for a in labels}, {names[a]: cis[a] for a in labels}, metric_names=["IQM", "mean"],
+        algorithms=[names[a] for a in labels], colors={names[a]: colours[names[a]] for a in labels},
+        xlabel="final test success", subfigure_width=3.6, row_height=0.6, wspace=0.25)
+    for text in list(fig.texts):  # the helper's figure-level x label sits on the tick labels of a short figure
+        text.remove()
+    for ax in axes:
+        ax.set_xlabel("final test success", fontsize=12)
+        ax.title.set_fontsize(14)
+        ax.tick_params(labelsize=11)
+    fig.set_size_inches(7.2, max(2.6, 0.6 * len(labels) + 1.4))
     path = out_dir / "aggregate_intervals.png"
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
@@ -332,30 +408,33 @@ def matplotlib_hex(rgba: Sequence[float]) -> str:
     return to_hex(rgba)
 
 
-def plot_profiles(runs: list[Run], out_dir: Path, key: str = "test_success") -> Path | None:
-    """rliable's performance profiles: for each algorithm with runs on two or more envs, the fraction of
+def plot_profiles(runs: list[Run], out_dir: Path, colours: dict[str, str], key: str = "test_success") -> Path | None:
+    """rliable's performance profiles of the methods of one comparison (:func:`comparison`): the fraction of
     (seed, env) runs whose final score exceeds tau, with stratified-bootstrap 95% bands."""
+    from matplotlib.lines import Line2D
     from rliable import library as rly
     from rliable import plot_utils
 
-    scores = {a: m for a, (_, _, m) in score_matrices(runs, key).items()}
+    from pear.workflows.report_stats import comparison
+
+    scores, envs = comparison(runs, key)
     if not scores:
         return None
     plt = _pyplot()
     taus = np.linspace(0.0, 1.0, 41)
     np.random.seed(0)
     profiles, cis = rly.create_performance_profile(scores, taus, reps=2000)
+    names = {a: group(runs)[(envs[0], a)][0].method for a in scores}
     fig, ax = plt.subplots(figsize=(6, 3.6))
     plot_utils.plot_performance_profiles(profiles, taus, performance_profile_cis=cis, ax=ax,
-                                         colors=(colours := axis_colours(list(scores))),
+                                         colors={a: colours[names[a]] for a in scores},
                                          xlabel=r"final test success rate $\tau$",
                                          ylabel=r"fraction of runs with score $> \tau$")
-    from matplotlib.lines import Line2D
-    ax.legend(handles=[Line2D([], [], color=colours[a], lw=2.4 if a in PEAR_LABELS else 1.4,
-                              label=f"{a} ({len(v)} seed{'s' * (len(v) > 1)} x {v.shape[1]} envs)")
+    ax.legend(handles=[Line2D([], [], color=colours[names[a]], lw=2.4 if a in PEAR_LABELS else 1.4,
+                              label=f"{names[a]} ({len(v)} seeds × {v.shape[1]} envs)")
                        for a, v in scores.items()], fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0),
               frameon=False)
-    ax.set_title("performance profiles over all envs")
+    ax.set_title(_wrap("performance profiles over " + ", ".join(envs), 60), fontsize=10)
     path = out_dir / "performance_profiles.png"
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)

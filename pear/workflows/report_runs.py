@@ -1,6 +1,7 @@
 """Run folders as a report reads them: one :class:`Run` per folder (config, metrics rows, provenance), checked
-for the numbers a report draws; its label (the algorithm and the fields that differ from its preset), its env
-label, and the paper's number for it.
+for the numbers a report draws; its label (the algorithm and the fields that differ from its preset), the
+name tables and legends show for it (what the method is: "PEAR-IRL · one segment"), its env label, and the
+paper's number for it.
 
 A run folder is what ``pear train`` writes: ``config.json`` (with ``algo``, ``env``, ``seed``),
 ``metrics.jsonl`` (one row per point of the evaluation grid, ``env_steps`` and ``test_success`` at least),
@@ -31,6 +32,13 @@ class Run:
     rows: list[dict[str, Any]]
     #: the entries of provenance.json, one per start ([] for older runs)
     provenance: list[dict[str, Any]] = field(default_factory=list)
+    #: how its config cut the demos into subgoals (:func:`cut_name`; "" for a method without subgoals)
+    cut: str = ""
+
+    @property
+    def method(self) -> str:
+        """The name tables, figures and legends show: what the method is (:func:`method_name`)."""
+        return method_name(self.algo, self.cut)
 
     def series(self, key: str) -> tuple[np.ndarray, np.ndarray]:
         """(env steps, values) over the grid and the final evaluation; ``relabel/<stat>`` reads the statistics
@@ -91,7 +99,7 @@ def load_run(path: str | Path) -> Run:
         prov = [s for s in starts["starts"] if isinstance(s, dict)]
     cfg["env"] = recorded_env(path, str(cfg.get("env")))
     label = algo_label(cfg, cfg_file, demo_diffs(path, cfg["env"]))
-    return Run(path, env_label(path, cfg["env"]), label, seed, rows, prov)
+    return Run(path, env_label(path, cfg["env"]), label, seed, rows, prov, cut=run_cut(cfg))
 
 
 #: the numbers of a metrics row a report reads: (key, lowest, highest, may be null)
@@ -190,15 +198,63 @@ def algo_label(cfg: dict[str, Any], source: Path | str = CONFIG, extra: Iterable
     return "+".join([algo, *diffs])
 
 
+#: the relabel fields that together are one factor of a PEAR method, its cut of the demos into subgoals
+CUT_FIELDS = frozenset({"relabel", "relabel_reach", "relabel_window", "window"})
+
+#: what each algorithm is called in tables, figures and legends (the paper's names; `pear algos` says more)
+ALGO_NAMES = {"pear-irl": "PEAR-IRL", "pear-bc": "PEAR-BC", "pear-irl-no-margin": "PEAR-IRL without margin",
+              "pear-bc-no-margin": "PEAR-BC without margin", "pear-rpl": "PEAR-IRL on RPL's subgoals", "rpl": "RPL",
+              "hier": "HIER", "hier-neg": "HIER-NEG", "hac": "HAC", "hac-demos": "HAC with demos",
+              "hbc": "hierarchical BC", "flat": "flat SAC+HER", "her-bc": "SAC+HER with BC", "bc": "BC",
+              "dac": "DAC", "raps": "RAPS"}
+
+
+def cut_name(flat: dict[str, Any]) -> str:
+    """How a config's relabeling cuts each demo into subgoals, in words: "one segment", "window c (authors'
+    code)" (adaptive, whose cap of c steps fires first), "adaptive (reach 20)" (no cap), "fixed window of 3"."""
+    mode = flat.get("relabel")
+    if mode == "single":
+        return "one segment"
+    if mode == "fixed":
+        return f"fixed window of {flat.get('window') or 'c'}"
+    if mode != "adaptive":
+        return ""
+    cap, reach = flat.get("relabel_window", 0), flat.get("relabel_reach", 0)
+    if cap == 0 and not reach:
+        return "window c (authors' code)"
+    return f"adaptive ({f'reach {reach}' if reach else 'Q_thresh'})" + ("" if cap == -1 else f", window {cap or 'c'}")
+
+
+def run_cut(cfg: dict[str, Any]) -> str:
+    """:func:`cut_name` of a run's config (already checked by :func:`algo_label`)."""
+    from pear.learn.config import TrainConfig
+
+    return cut_name(TrainConfig.from_dict(cfg).flat())
+
+
+def method_name(label: str, cut: str = "") -> str:
+    """A label as tables and legends show it: the algorithm's name, a PEAR method's cut and the label's other
+    changed fields (``pear-irl+psi=0.1+relabel=adaptive`` -> "PEAR-IRL · window c (authors' code) · psi=0.1")."""
+    algo, *diffs = label.split("+")
+    rest = [("paper preset" if d == "preset=paper" else d) for d in diffs if d.split("=", 1)[0] not in CUT_FIELDS]
+    parts = [ALGO_NAMES.get(algo, algo)] + ([cut] if cut and algo.startswith("pear-") else [])
+    return " · ".join(parts + ([", ".join(rest)] if rest else []))
+
+
 def find_runs(roots: Iterable[str | Path]) -> list[Run]:
-    """Run folders at or below the given paths (each holding metrics.jsonl)."""
+    """Run folders at or below the given paths (each holding metrics.jsonl), each folder once however many of
+    the paths reach it."""
     runs: list[Run] = []
+    seen: set[Path] = set()
     for root in roots:
         root = Path(root)
         if not root.exists():
             raise UsageError(f"no such folder: {root}")
         folders = [root] if (root / METRICS).exists() else sorted(p.parent for p in root.rglob(METRICS))
-        runs.extend(load_run(f) for f in folders)
+        for f in folders:
+            if f.resolve() not in seen:
+                seen.add(f.resolve())
+                runs.append(load_run(f))
     if not runs:
         raise UsageError(f"no run folders found (folders with {CONFIG} and {METRICS})")
     return runs
@@ -225,10 +281,29 @@ PAPER_TRAIN_PROTOCOL = frozenset({"bin", "kitchen"})
 
 
 def paper_success(env: str, algo: str) -> float | None:
-    """The paper's number for a summary row: only the preset itself on the env as the paper ran it (a
-    variant label such as ``maze+obs_mode=ego`` or ``pear-irl+steps=1000`` has none; ``pear-irl+preset=paper``,
-    the paper's own settings, has the paper's)."""
-    return PAPER_SUCCESS.get(env, {}).get(algo.removesuffix("+preset=paper"))
+    """The paper's number for a summary row: the method as the paper ran it, on the env as the paper ran it
+    (a variant label such as ``maze+obs_mode=ego`` or ``pear-irl+steps=1000`` has none; PEAR with any cut of
+    the demos, ``pear-irl+relabel=adaptive``, and ``pear-irl+preset=paper``, the paper's own settings, have
+    the paper's: the paper's text and the authors' code cut differently, and both are PEAR)."""
+    base, *diffs = algo.split("+")
+    if any(d != "preset=paper" and not (base.startswith("pear-") and d.split("=", 1)[0] in CUT_FIELDS) for d in diffs):
+        return None
+    return PAPER_SUCCESS.get(env, {}).get(base)
+
+
+#: which cut the paper's numbers come from, said wherever they stand beside a PEAR row
+PAPER_NOTE = ("the paper's number (its PEAR curves' end, read by eye, ±0.03; † train success, the paper had no "
+              "held-out rollouts there) stands beside every cut of PEAR: the paper's text cuts adaptively without "
+              "a cap, the authors' code, which made its curves, caps each segment at c steps (\"window c "
+              "(authors' code)\")")
+
+
+def paper_envs() -> list[str]:
+    """The paper's six envs at their current versions (the registry's un-suffixed short names), in the paper's
+    order: the envs an average over envs covers (older versions are reported apart)."""
+    from pear.envs import REGISTRY, family
+
+    return sorted((n for n in REGISTRY if family(n) == n and n in PAPER_SUCCESS), key=paper_order)
 
 
 def value_key(value: str) -> tuple[int, float, str]:
