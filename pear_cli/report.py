@@ -39,10 +39,11 @@ def report(
     non-stationarity per env, subgoals per demo over training and demo 0's segments, rliable's performance
     profiles and aggregate intervals over envs and one figure per ablation axis; write summary.json /
     summary.md (final success mean, range, IQM with a 95% stratified-bootstrap CI from three seeds, train
-    success, the paper's number, minutes per run, probability of improvement), table_grid.md (env x
-    method), table_by_env.md (the paper's layout: a line per env), table_algo_by_env.md (a line per
-    algorithm, a column per env) and index.html, a page with the grid first, every figure by env and where
-    each run came from; with --subgoals, a picture per run of the subgoals its high
+    success, the paper's number, minutes per run, probability of improvement), findings.md (at most five
+    measured sentences), table_headline.md (the paper's envs x PEAR-IRL, PEAR-BC, the best baseline and
+    plain BC), table_cuts.md (every cut of PEAR), table_grid.md (env x method), table_by_env.md (the
+    paper's layout: a line per env), table_algo_by_env.md (a line per method, a column per env) and
+    index.html, a page with the grid first, every figure by env and where each run came from; with --subgoals, a picture per run of the subgoals its high
     level proposes at the start, middle and end of training (the paper's subgoal-evolution figure). The
     --out folder appears only when complete."""
     offscreen_gl()

@@ -5,9 +5,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 PEAR=${PEAR:-.venv/bin/pear}
 shopt -s nullglob
-# the cpu preset's PEAR (one segment per demo) is relabel-modes' single runs; paper-table's are its earlier
-# cut, labelled +relabel=adaptive
-cpu_pear="results/paper-table $(echo results/relabel-modes/pear-{irl,bc}-*-single-s*)"
+# PEAR in its three cuts of the demos: one segment (the cpu preset: relabel-modes' single runs), the window of c
+# steps of the authors' code (paper-table's runs) and adaptive relabeling (relabel-modes' adaptive runs); the
+# reports name each from its runs' config
+cpu_pear="results/paper-table $(echo results/relabel-modes/pear-{irl,bc}-*-single-s* results/relabel-modes/pear-{irl,bc}-*-adaptive-s*)"
 declare -A RUNS=(
   [paper-table]="$cpu_pear"
   [baselines]="$cpu_pear results/baselines"
@@ -26,13 +27,13 @@ for name in "${names[@]}"; do
   $PEAR report ${RUNS[$name]} --out "results/reports/$name" --catalogue --json > /dev/null
   echo "results/reports/$name"
 done
-# the tables results/README.md embeds (between <!-- NAME: FILE --> and <!-- /NAME -->) follow their files
+# the findings and tables README.md and results/README.md embed (between <!-- NAME: FILE --> and
+# <!-- /NAME -->) follow their files
 .venv/bin/python - <<'PY'
 import re
 from pathlib import Path
 
-readme = Path("results/README.md")
-text = readme.read_text()
 embed = lambda m: f"<!-- {m[1]}: {m[2]} -->\n{Path(m[2]).read_text()}<!-- /{m[1]} -->"  # noqa: E731
-readme.write_text(re.sub(r"<!-- ([\w-]+): (\S+) -->\n.*?<!-- /\1 -->", embed, text, flags=re.S))
+for readme in (Path("README.md"), Path("results/README.md")):
+    readme.write_text(re.sub(r"<!-- ([\w-]+): (\S+) -->\n.*?<!-- /\1 -->", embed, readme.read_text(), flags=re.S))
 PY

@@ -49,7 +49,7 @@ def test_grid_cells_are_the_hand_computed_ones(runs):
     md = table_grid(summary(find_runs([runs])))
     assert "| pick | **0.50** [0.20, 0.90] ×3 (0.92); 1.0 subgoals/demo |" in md or "| pick | **0.50** [" in md
     assert "| _0.30 ×1_ |" in md and "| _0.60, range 0.50–0.70, ×2_ (0.16) |" in md
-    assert "| average | 0.55 (maze, pick) | 0.55 (maze, pick) | – |" in md
+    assert "| average | 0.55 | 0.55 | – |" in md and "average over the paper's envs at their current versions: maze, pick" in md
 
 
 def test_bold_is_the_best_mean_and_every_interval_that_overlaps_it(tmp_path):
@@ -85,7 +85,7 @@ def test_older_versions_are_apart_from_the_average_and_a_current_env_without_run
     missing = [e for e in paper_envs() if e not in ("pick", "bin")]
     assert all(f"| {e} | – | – | – |" in head for e in missing)
     assert any(line.startswith(f"| {older} | **0.00**") for line in head)
-    assert "| average | 0.60 (pick, bin) |" in "\n".join(head)
+    assert "| average | 0.60 |" in "\n".join(head)
 
 
 def test_a_config_and_seed_count_once_and_the_repeat_is_named(runs):

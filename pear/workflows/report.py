@@ -51,9 +51,10 @@ CAPTIONS = {
 
 def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite: bool = False,
                  subgoals: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Everything `pear report` writes: curves, ablation figures, performance profiles, summary.json,
-    summary.md, index.html and (``subgoals``: the keyword arguments of :func:`subgoal_picture` but run and
-    output) a subgoal picture of every run with a checkpoint.
+    """Everything `pear report` writes: curves, ablation figures, rliable's figures, summary.json (with the run
+    folders, relative to the report, so that its tables can be checked against them), summary.md, the findings
+    and tables the READMEs embed, index.html and (``subgoals``: the keyword arguments of
+    :func:`subgoal_picture` but run and output) a subgoal picture of every run with a checkpoint.
 
     The folder is one output (pear.outputs): refused if it exists (unless ``overwrite``) or holds one of the
     run folders, built under a temporary name and renamed into place when complete; with ``overwrite`` the
@@ -81,8 +82,7 @@ def build_report(roots: Iterable[str | Path], out_dir: str | Path, *, overwrite:
                 figures.append(("", made, caption))
         ablations = plot_ablations(runs, tmp, colours)
         rows, aggregates, better = summary(runs), task_aggregates(runs), improvement(runs)
-        # the run folders, relative to the report, so that its tables can be checked against them
-        folders = sorted(os.path.relpath(r.path, out_dir) for r in runs)
+        folders = [os.path.relpath(r.path, out_dir) for r in runs]
         (tmp / "summary.json").write_text(json.dumps({"rows": rows, "aggregates": aggregates,
                                                       "probability_of_improvement": better, "runs": folders}, indent=2))
         tables = {"summary.md": markdown_table(rows), "table_grid.md": table_grid(rows),

@@ -162,11 +162,12 @@ def _plot_groups(groups: list[tuple[str, list[Run]]], key: str, title: str, path
 
 
 def reference_label(labels: Sequence[str]) -> str | None:
-    """The base method a page compares against: PEAR-IRL as the preset runs it where present, else the label
-    with the fewest changed fields (the paper's order first)."""
+    """The base method a page compares against: PEAR-IRL as the preset runs it where present, else PEAR-IRL in
+    another cut, else the label with the fewest changed fields (the paper's order first)."""
     if not labels:
         return None
-    return "pear-irl" if "pear-irl" in labels else min(labels, key=lambda a: (a.count("+"), paper_order(a)))
+    cuts = [a for a in labels if _factors(a)[0] == "pear-irl" and not _factors(a)[2]]
+    return min(cuts or labels, key=lambda a: (a.count("+"), paper_order(a)))
 
 
 def plot_curves(runs: list[Run], out_dir: Path, colours: dict[str, str], key: str = "test_success") -> list[tuple[str, Path]]:

@@ -64,7 +64,7 @@ with the deterministic actor; test configurations are held out from the demos an
 {%- else %}&ndash;{% endif %}
 {%- endmacro %}
 {% macro average(a) -%}
-{%- if grid.average.get(a) %}{{ "%.2f"|format(grid.average[a].mean) }}{% if grid.average[a].envs != grid.paper_envs %}<span class="sub">{{ grid.average[a].envs|join(", ") }}</span>{% endif %}{% else %}&ndash;{% endif %}
+{%- if grid.average.get(a) %}{{ "%.2f"|format(grid.average[a].mean) }}{% if grid.average[a].envs != grid.covered %}<span class="sub">{{ grid.average[a].envs|join(", ") }}</span>{% endif %}{% else %}&ndash;{% endif %}
 {%- endmacro %}
 
 <h2 id="grid">Final test success</h2>
@@ -72,13 +72,13 @@ with the deterministic actor; test configurations are held out from the demos an
 <tr><th>env</th>{% for a in grid.algos %}<th>{{ swatch(grid.names[a]) }}{{ grid.names[a] }}</th>{% endfor %}</tr>
 {% for env in grid.current %}<tr><td class="name">{{ env|breakable }}</td>{% for a in grid.algos %}<td class="{{ 'few' if grid.cells.get((env, a)) and grid.cells[(env, a)].few }}">{{ cell(grid.cells.get((env, a))) }}</td>{% endfor %}</tr>
 {% endfor %}
-{% if grid.average %}<tr><td class="name">average<span class="sub">the paper's envs at their current versions (below)</span></td>{% for a in grid.algos %}<td>{{ average(a) }}</td>{% endfor %}</tr>{% endif %}
+{% if grid.average %}<tr><td class="name">average<span class="sub">{{ grid.covered|join(", ") }}</span></td>{% for a in grid.algos %}<td>{{ average(a) }}</td>{% endfor %}</tr>{% endif %}
 {% if grid.others %}<tr class="part"><td colspan="{{ grid.algos|length + 1 }}">older versions and env variants, not in the average</td></tr>
 {% for env in grid.others %}<tr><td class="name">{{ env|breakable }}</td>{% for a in grid.algos %}<td class="{{ 'few' if grid.cells.get((env, a)) and grid.cells[(env, a)].few }}">{{ cell(grid.cells.get((env, a))) }}</td>{% endfor %}</tr>
 {% endfor %}{% endif %}
 </table></div>
 {% elif layout == "rows" %}<div class="scroll"><table class="grid">
-<tr><th>method</th>{% for env in grid.current %}<th>{{ env|breakable }}</th>{% endfor %}{% if grid.average %}<th>average<span class="sub">the paper's envs, current versions (below)</span></th>{% endif %}{% for env in grid.others %}<th>{{ env|breakable }}<span class="sub">older version or variant</span></th>{% endfor %}</tr>
+<tr><th>method</th>{% for env in grid.current %}<th>{{ env|breakable }}</th>{% endfor %}{% if grid.average %}<th>average<span class="sub">{{ grid.covered|join(", ") }}</span></th>{% endif %}{% for env in grid.others %}<th>{{ env|breakable }}<span class="sub">older version or variant</span></th>{% endfor %}</tr>
 {% for a in grid.algos %}<tr><td class="name">{{ swatch(grid.names[a]) }}{{ grid.names[a] }}</td>{% for env in grid.current %}<td class="{{ 'few' if grid.cells.get((env, a)) and grid.cells[(env, a)].few }}">{{ cell(grid.cells.get((env, a))) }}</td>{% endfor %}{% if grid.average %}<td>{{ average(a) }}</td>{% endif %}{% for env in grid.others %}<td class="{{ 'few' if grid.cells.get((env, a)) and grid.cells[(env, a)].few }}">{{ cell(grid.cells.get((env, a))) }}</td>{% endfor %}</tr>
 {% endfor %}</table></div>
 {% else %}<p class="muted">{{ grid.algos|length }} methods: one table per env, each method's mean and its difference
@@ -92,7 +92,7 @@ with the deterministic actor; test configurations are held out from the demos an
 confidence interval of the mean [low, high] from three seeds on, else the range over seeds; in grey: fewer than
 three seeds. Bold: the env's best mean among cells with three seeds or more, and every such cell whose interval
 overlaps the best one's. In parentheses {{ paper_note }}, and our difference to it; where the runs logged
-it, the mean subgoals per demo of their last re-population of D_g. {{ average_note|capitalize }}: one average per
+it, the mean subgoals per demo of their last re-population of D_g. The {{ average_note }}: one average per
 method, everywhere on this page. A config and seed is counted once: a second run of it (same config, another
 folder) is marked as a repeat and left out.</p>
 

@@ -287,12 +287,16 @@ def grid(rows: list[dict[str, Any]]) -> dict[str, Any]:
     current = set(paper_envs())
     return {"algos": algos, "names": {r["algo"]: r["method"] for r in rows}, "envs": envs,
             "current": [e for e in envs if e in current], "others": [e for e in envs if e not in current],
-            "cells": cells, "average": averages(rows), "paper_envs": paper_envs()}
+            "cells": cells, "average": (avg := averages(rows)), "paper_envs": paper_envs(),
+            "covered": [e for e in paper_envs() if any(e in a["envs"] for a in avg.values())]}
 
 
 def average_note(g: dict[str, Any]) -> str:
-    """Which envs the averages of a grid cover, in words."""
-    return f"average over the paper's envs at their current versions ({', '.join(g['paper_envs'])}) that the method ran"
+    """Which envs the averages of a grid cover, in words: the paper's at their current versions that have runs
+    (a method that ran fewer names its own)."""
+    missing = [e for e in g["paper_envs"] if e not in g["covered"]]
+    return (f"average over the paper's envs at their current versions: {', '.join(g['covered']) or 'none here'}"
+            + (f" ({', '.join(missing)}: no runs of the current version here)" if missing else ""))
 
 
 def table_grid(rows: list[dict[str, Any]]) -> str:
@@ -312,7 +316,7 @@ def table_grid(rows: list[dict[str, Any]]) -> str:
         lines.append(f"| {env} | " + " | ".join(parts) + " |")
     if g["average"]:
         lines.append("| average | " + " | ".join(_average_text(g, a) for a in g["algos"]) + " |")
-        lines += ["", f"average: {average_note(g)}."]
+        lines += ["", f"{average_note(g)}."]
     return "\n".join(lines) + "\n"
 
 
@@ -321,7 +325,7 @@ def _average_text(g: dict[str, Any], algo: str) -> str:
     a = g["average"].get(algo)
     if a is None:
         return "–"
-    return f"{a['mean']:.2f}" + ("" if a["envs"] == g["paper_envs"] else f" ({', '.join(a['envs'])})")
+    return f"{a['mean']:.2f}" + ("" if a["envs"] == g["covered"] else f" ({', '.join(a['envs'])})")
 
 
 #: the paper's baselines beside PEAR (plain BC, which the paper has on the rope only, is its own column)
@@ -354,7 +358,7 @@ def table_headline(rows: list[dict[str, Any]]) -> str:
     lines += [line(env) for env in g["paper_envs"]]
     lines.append("| average | " + " | ".join([_average_text(g, a) for a in cols] + ["–", _average_text(g, "bc")]) + " |")
     lines += [line(env) for env in g["others"]]
-    lines += ["", f"average: {average_note(g)}"
+    lines += ["", f"{average_note(g)}"
               + (f"; below it, apart, the older versions and env variants ({', '.join(g['others'])})." if g["others"] else ".")]
     return "\n".join(lines) + "\n"
 
@@ -484,7 +488,7 @@ def table_relabel(runs: list[Run]) -> str:
             cells = [f"{int(e['env_steps']):,}: {e['subgoals_mean']:.1f} ({e['subgoals_min']}–{e['subgoals_max']}), "
                      f"{e['segment_mean']:.0f} steps, {100 * e['ended_threshold']:.0f}%" for e in entries]
             cells += ["–"] * (4 - len(cells))  # fewer re-populations (fixed and single modes cut the demos once)
-            lines.append(f"| {env} | {algo} | {run.seed} | " + " | ".join(cells) + " |")
+            lines.append(f"| {env} | {run.method} | {run.seed} | " + " | ".join(cells) + " |")
     if not lines:
         return ""
     head = ["| env | method | seed | first | between | between | last |", "|---|---|---|---|---|---|---|"]
