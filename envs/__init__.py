@@ -2,7 +2,7 @@
 
 This folder installs as ``pear.envs`` (see pyproject.toml); it is the only part of the project that
 imports ``mujoco``. Use :func:`make` with a short name or a full id. A short name without a version is
-the env's newest version (``rope`` is ``pear/Rope-v1``); ``rope-v0`` names the older one.
+the env's newest version (``rope`` is ``pear/Rope-v2``); ``rope-v1`` and ``rope-v0`` name the older ones.
 """
 
 from __future__ import annotations
@@ -41,11 +41,12 @@ _ENTRIES = [
     EnvEntry("pick", "pear/Pick-v0", "pear.envs.fetch:PickEnv"),
     EnvEntry("bin", "pear/Bin-v0", "pear.envs.fetch:BinEnv"),
     EnvEntry("hollow", "pear/Hollow-v0", "pear.envs.fetch:HollowEnv"),
-    EnvEntry("rope", "pear/Rope-v1", "pear.envs.rope:AnchoredRopeEnv"),
+    EnvEntry("rope", "pear/Rope-v2", "pear.envs.rope:DrawnApartRopeEnv"),
     EnvEntry("kitchen", "pear/Kitchen-v1", "pear.envs.kitchen:TaskKitchenEnv", demo_noise=0.05),
-    # the other versions: the paper's appendix maze, a free rope and a kitchen whose goal is the whole state,
-    # from perturbed starts
+    # the other versions: the paper's appendix maze, the anchored rope whose goal is poked from its own start,
+    # a free rope and a kitchen whose goal is the whole state, from perturbed starts
     EnvEntry("maze-v0", "pear/Maze-v0", "pear.envs.maze:MazeEnv"),
+    EnvEntry("rope-v1", "pear/Rope-v1", "pear.envs.rope:AnchoredRopeEnv"),
     EnvEntry("rope-v0", "pear/Rope-v0", "pear.envs.rope:RopeEnv"),
     EnvEntry("kitchen-v0", "pear/Kitchen-v0", "pear.envs.kitchen:KitchenEnv"),
 ]

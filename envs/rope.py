@@ -19,13 +19,16 @@ use and cached per process, so drawing the 300-configuration pool costs no simul
 
 from __future__ import annotations
 
+import functools
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from pear.envs.base import PearGoalEnv
+from pear.envs.base import _POOLS, PearGoalEnv, _name_seed
+from pear.splits import POOL_SIZE, SPLIT_SIZE, SPLITS
 
 N_LINKS = 15
 SPACING = 0.03
@@ -52,7 +55,40 @@ START_SIZE = 3 + (N_LINKS - 1)
 _GOALS: dict[tuple[str, bytes], np.ndarray] = {}
 
 
-def _rope_xml(anchor: tuple[float, float, float] | None = None) -> str:
+@dataclass(frozen=True)
+class RopePhysics:
+    """The rope's and the pusher's physical constants (what rope-v2 moves toward the authors' values)."""
+
+    link_mass: float = 0.01  #: kg per link
+    bend_limit: float = BEND_LIMIT  #: rad, per hinge
+    bend_damping: float = 0.0005  #: hinge damping
+    push_force: float | None = None  #: the pusher's force limit in the plane (N); None: kinematic (mocap)
+
+
+#: the servoed pusher (push_force set): slide joints in x and y under velocity servos (stiff enough to
+#: keep the drag's speed when nothing resists, so that the force limit alone decides how far a resisted
+#: poke gets) and z (kinematic: its height is written each step, as it touches nothing while it is lowered
+#: and lifted)
+PUSHER_MASS, PUSHER_KV = 0.2, 50.0
+
+
+def _pusher_xml(physics: RopePhysics) -> tuple[str, str]:
+    """The pusher body and its actuators: a mocap capsule, or a force-limited servoed one."""
+    geom = (f'<geom name="pusher" type="capsule" size="{PUSHER_RADIUS} {PUSHER_HALF}" contype="0" conaffinity="0" '
+            f'priority="1" friction="0.2 0.005 0.0001" rgba="0.2 0.4 0.9 1"{{mass}}/>')
+    if physics.push_force is None:
+        return f'<body name="pusher" mocap="true" pos="0 0 {PUSHER_UP}">{geom.format(mass="")}</body>', ""
+    joints = "".join(f'<joint name="push_{a}" type="slide" axis="{ax}"/>'
+                     for a, ax in (("x", "1 0 0"), ("y", "0 1 0"), ("z", "0 0 1")))
+    mass = f' mass="{PUSHER_MASS}"'
+    body = f'<body name="pusher" pos="0 0 {PUSHER_UP}" gravcomp="1">{joints}{geom.format(mass=mass)}</body>'
+    f = physics.push_force
+    servos = "".join(f'<velocity name="push_{a}" joint="push_{a}" kv="{PUSHER_KV}" forcelimited="true" '
+                     f'forcerange="{-f} {f}"/>' for a in "xy")
+    return body, f"<actuator>{servos}</actuator>"
+
+
+def _rope_xml(anchor: tuple[float, float, float] | None = None, physics: RopePhysics = RopePhysics()) -> str:
     """The rope scene; with ``anchor`` (x, y, z) the first link is held there in the plane, pointing along +x."""
     links = []
     for i in range(N_LINKS):
@@ -76,7 +112,7 @@ def _rope_xml(anchor: tuple[float, float, float] | None = None) -> str:
         else:
             joints = (
                 f'<joint name="bend{i}" type="hinge" axis="0 0 1" limited="true" '
-                f'range="{-BEND_LIMIT} {BEND_LIMIT}" damping="0.0005" '
+                f'range="{-physics.bend_limit} {physics.bend_limit}" damping="{physics.bend_damping}" '
                 f'solreflimit="0.004 1" solimplimit="0.98 0.999 0.001"/>'
             )
             pos = f"{SPACING} 0 0"
@@ -84,10 +120,11 @@ def _rope_xml(anchor: tuple[float, float, float] | None = None) -> str:
         shade = 0.35 + 0.5 * i / (N_LINKS - 1)
         links.append(
             f'<body name="link{i}" pos="{pos}">{joints}'
-            f'<geom name="link{i}" type="capsule" size="{RADIUS} {half}" zaxis="1 0 0" mass="0.01" '
+            f'<geom name="link{i}" type="capsule" size="{RADIUS} {half}" zaxis="1 0 0" mass="{physics.link_mass}" '
             f'contype="2" conaffinity="5" friction="0.8 0.005 0.0001" rgba="{shade:.2f} 0.25 0.1 1"/>'
         )
     chain = "".join(links) + "</body>" * N_LINKS
+    pusher, actuators = _pusher_xml(physics)
     return f"""
 <mujoco model="rope">
   <compiler angle="radian"/>
@@ -106,12 +143,10 @@ def _rope_xml(anchor: tuple[float, float, float] | None = None) -> str:
           contype="1" conaffinity="2"/>
     <geom name="table_body" type="box" pos="0 0 -0.03" size="{TABLE_HALF} {TABLE_HALF} 0.0295"
           rgba="0.45 0.33 0.22 1" contype="0" conaffinity="0"/>
-    <body name="pusher" mocap="true" pos="0 0 {PUSHER_UP}">
-      <geom name="pusher" type="capsule" size="{PUSHER_RADIUS} {PUSHER_HALF}" contype="0" conaffinity="0"
-            priority="1" friction="0.2 0.005 0.0001" rgba="0.2 0.4 0.9 1"/>
-    </body>
+    {pusher}
     {chain}
   </worldbody>
+  {actuators}
 </mujoco>
 """
 
@@ -142,6 +177,8 @@ class RopeEnv(PearGoalEnv):
     #: physics steps per mocap update while lowering and lifting, and while dragging
     lift_chunk: ClassVar[int] = 1
     drag_chunk: ClassVar[int] = 1
+    #: link mass, hinges and the pusher's force
+    physics: ClassVar[RopePhysics] = RopePhysics()
 
     def __init__(self, render_mode: str | None = None, width: int = 480, height: int = 480) -> None:
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
@@ -155,14 +192,17 @@ class RopeEnv(PearGoalEnv):
         self._link_ids = np.array([model.body(f"link{i}").id for i in range(N_LINKS)])
         self._pusher_geom = model.geom("pusher").id
         self._pusher_body = model.body("pusher").id
-        self._pusher_mocap = model.body("pusher").mocapid[0]
+        self._pusher_mocap = model.body("pusher").mocapid[0]  # -1 for the servoed pusher
+        servoed = self.physics.push_force is not None
+        self._pusher_qadr = model.joint("push_x").qposadr[0] if servoed else -1
+        self._pusher_dof = model.joint("push_x").dofadr[0] if servoed else -1
         self._z_qadr = model.joint("root_z").qposadr[0]
         self._bend_qadr = model.joint("bend1").qposadr[0]
         self._rest_z = self._settled_height(model, data)
         return model, data
 
     def _scene_xml(self) -> str:
-        return _rope_xml()
+        return _rope_xml(physics=self.physics)
 
     @staticmethod
     def _settled_height(model: mujoco.MjModel, data: mujoco.MjData) -> float:
@@ -239,7 +279,7 @@ class RopeEnv(PearGoalEnv):
         """Reset the simulation to the rope a configuration starts from, resting on the table, pusher up."""
         mujoco.mj_resetData(self.model, self.data)
         self._place_rope(start)
-        self.data.mocap_pos[self._pusher_mocap] = [0.0, 0.0, PUSHER_UP]
+        self._lift_pusher_to(np.array([0.0, 0.0, PUSHER_UP]))
         mujoco.mj_forward(self.model, self.data)
 
     def _place_rope(self, start: np.ndarray) -> None:
@@ -276,6 +316,7 @@ class RopeEnv(PearGoalEnv):
         """Lower the pusher at start, drag it POKE_LENGTH along theta (colliding), lift it, settle."""
         end = start + POKE_LENGTH * np.array([np.cos(theta), np.sin(theta)])
         top, low = np.array([*start, PUSHER_UP]), np.array([*start, PUSHER_DOWN])
+        self._lift_pusher_to(top)
         self._move_pusher(top, low, LOWER_STEPS, self.lift_chunk)
         self._pusher_contact(True)
         self._move_pusher(low, np.array([*end, PUSHER_DOWN]), DRAG_STEPS, self.drag_chunk)
@@ -284,12 +325,35 @@ class RopeEnv(PearGoalEnv):
         mujoco.mj_step(self.model, self.data, nstep=SETTLE_STEPS)
 
     def _move_pusher(self, a: np.ndarray, b: np.ndarray, steps: int, chunk: int) -> None:
-        """Carry the mocap pusher from a to b over ``steps`` physics steps, in straight jumps every ``chunk``
-        steps (fewer calls into MuJoCo per poke; ``chunk`` divides ``steps``)."""
-        m, d, mocap = self.model, self.data, self._pusher_mocap
+        """Carry the pusher from a to b over ``steps`` physics steps, in straight jumps every ``chunk`` steps
+        (fewer calls into MuJoCo per poke; ``chunk`` divides ``steps``). The mocap pusher is where it is
+        sent; the servoed one is driven at the speed that would get it there, as far as its force limit
+        lets it against the rope, and stopped at the end."""
+        m, d = self.model, self.data
+        if self._pusher_qadr >= 0:
+            d.ctrl[:2] = (b - a)[:2] / (steps * m.opt.timestep)
         for k in range(chunk, steps + 1, chunk):
-            d.mocap_pos[mocap] = a + (b - a) * k / steps
+            self._pusher_to(a + (b - a) * k / steps)
             mujoco.mj_step(m, d, nstep=chunk)
+        if self._pusher_qadr >= 0:
+            d.ctrl[:2] = 0.0
+
+    def _pusher_to(self, xyz: np.ndarray) -> None:
+        """Send the pusher to xyz: the mocap pusher wholly, the servoed one in height only."""
+        if self._pusher_qadr < 0:
+            self.data.mocap_pos[self._pusher_mocap] = xyz
+        else:  # joint values are offsets from the body's rest position (0, 0, PUSHER_UP)
+            self.data.qpos[self._pusher_qadr + 2] = xyz[2] - PUSHER_UP
+            self.data.qvel[self._pusher_dof + 2] = 0.0
+
+    def _lift_pusher_to(self, xyz: np.ndarray) -> None:
+        """Put the lifted pusher at ``xyz`` at once (it touches nothing up there), at rest."""
+        self._pusher_to(xyz)
+        if self._pusher_qadr >= 0:
+            a, v = self._pusher_qadr, self._pusher_dof
+            self.data.qpos[a:a + 2] = xyz[:2]
+            self.data.qvel[v:v + 3] = 0.0
+            self.data.ctrl[:2] = 0.0
 
     def _pusher_contact(self, on: bool) -> None:
         """Switch pusher-rope collisions (the body-level bits filter the broad phase too)."""
@@ -317,11 +381,11 @@ class RopeEnv(PearGoalEnv):
     def _achieved_goal(self) -> np.ndarray:
         return self.links_xy().ravel()
 
-    @staticmethod
-    def geometry() -> dict[str, float]:
+    @classmethod
+    def geometry(cls) -> dict[str, float]:
         """Rope and poke dimensions (for experts and tests)."""
         return {
-            "n_links": N_LINKS, "spacing": SPACING, "radius": RADIUS, "bend_limit": BEND_LIMIT,
+            "n_links": N_LINKS, "spacing": SPACING, "radius": RADIUS, "bend_limit": cls.physics.bend_limit,
             "poke_length": POKE_LENGTH, "workspace": WORKSPACE, "table_half": TABLE_HALF,
             "pusher_radius": PUSHER_RADIUS,
         }
@@ -383,7 +447,7 @@ class AnchoredRopeEnv(RopeEnv):
     subgoal_space = spaces.Box(-1.0, 1.0, shape=(N_BENDS,), dtype=np.float32)
 
     def _scene_xml(self) -> str:
-        return _rope_xml((*ANCHOR_XY, RADIUS))
+        return _rope_xml((*ANCHOR_XY, RADIUS), self.physics)
 
     def _sample_config(self, rng: np.random.Generator) -> np.ndarray:
         return np.concatenate([self._random_bends(rng), [rng.integers(2**31)]])
@@ -398,8 +462,8 @@ class AnchoredRopeEnv(RopeEnv):
         return self.poke_to_action(*NOOP_POKE)
 
     def subgoal_to_goal(self, u: np.ndarray) -> np.ndarray:
-        """High-level actions (..., 13) in [-1, 1] -> rope shapes (..., 30): bends u * BEND_LIMIT."""
-        bends = np.clip(np.asarray(u, dtype=np.float64), -1.0, 1.0) * BEND_LIMIT
+        """High-level actions (..., 13) in [-1, 1] -> rope shapes (..., 30): bends u * the hinge limit."""
+        bends = np.clip(np.asarray(u, dtype=np.float64), -1.0, 1.0) * self.physics.bend_limit
         xy = anchored_chain_xy(bends)
         return xy.reshape(*xy.shape[:-2], 2 * N_LINKS)
 
@@ -410,4 +474,97 @@ class AnchoredRopeEnv(RopeEnv):
         d = np.diff(xy, axis=-2)
         headings = np.arctan2(d[..., 1], d[..., 0])
         bends = np.angle(np.exp(1j * np.diff(headings[..., :N_BENDS + 1], axis=-1)))
-        return np.clip(bends / BEND_LIMIT, -1.0, 1.0).astype(np.float32)
+        return np.clip(bends / self.physics.bend_limit, -1.0, 1.0).astype(np.float32)
+
+
+# ----------------------------------------------------------- rope-v2: start and goal drawn apart (the authors')
+#: random rope-hitting pokes in each trajectory of the pool (the authors' stored trajectories run up to 50)
+TRAJECTORY_POKES = 20
+#: 30-d distance between the rest shapes of a configuration's two trajectories, at least: the weak pokes of
+#: a trajectory move its rope less than this, so no start is already at its goal
+REST_APART = 0.3
+_TRAJECTORIES: dict[tuple[str, int], np.ndarray] = {}
+
+
+class DrawnApartRopeEnv(AnchoredRopeEnv):
+    """The anchored rope with start and goal drawn apart, as the authors drew them.
+
+    A pool of poked trajectories: each starts from a smooth random rest shape and takes TRAJECTORY_POKES
+    random rope-hitting pokes. A configuration's start is the rope at a random time of one trajectory and
+    its goal the end of another, so the two are unrelated (the free and anchored ropes make each goal from
+    its own start). The 300 trajectories are split 100/100/100 by a fixed seed, and a split's
+    configurations draw both trajectories from its own 100: no held-out start or goal rope is ever seen in
+    training. The configuration vector is ``[goal trajectory, start trajectory, start time]``.
+
+    The physics moves toward the authors' rope (their links weigh 20 kg, their hinges ±0.176 rad with
+    damping 0.005, and a servoed gripper pokes): heavier links and a force-limited pusher, so that a poke
+    moves the rope less the more of it resists (``physics``; measured in docs/environments.md).
+    """
+
+    task: ClassVar[str] = "Poke the anchored rope from one shape into an unrelated goal shape."
+    physics: ClassVar[RopePhysics] = RopePhysics(link_mass=0.1, bend_limit=0.176, bend_damping=0.005, push_force=16.0)
+
+    # ------------------------------------------------------------ configurations
+    def _trajectory_seeds(self) -> dict[str, np.ndarray]:
+        """The pool's 300 trajectory seeds by split (100 each, a fixed permutation)."""
+        seeds = np.random.default_rng(_name_seed(f"{self.name}-v2", "trajectories")).choice(2**31, POOL_SIZE,
+                                                                                         replace=False)
+        perm = np.random.default_rng(_name_seed(f"{self.name}-v2", "split")).permutation(POOL_SIZE)
+        return {s: seeds[perm[i * SPLIT_SIZE:(i + 1) * SPLIT_SIZE]] for i, s in enumerate(SPLITS)}
+
+    def _draw_config(self, rng: np.random.Generator, seeds: np.ndarray, goal: int | None = None) -> np.ndarray:
+        """A configuration from one split's trajectories: the goal's (drawn unless given) and the start of
+        another whose rest shape is at least REST_APART from the goal's."""
+        g = int(rng.integers(len(seeds))) if goal is None else goal
+        rest = self._rest_shapes(tuple(int(x) for x in seeds))
+        apart = np.flatnonzero(np.linalg.norm(rest - rest[g], axis=1) >= REST_APART)
+        return np.array([seeds[g], seeds[int(rng.choice(apart))], rng.integers(TRAJECTORY_POKES + 1)],
+                        dtype=np.float64)
+
+    @staticmethod
+    @functools.lru_cache(maxsize=8)
+    def _rest_shapes(seeds: tuple[int, ...]) -> np.ndarray:
+        """The rest shapes (n, 30) the trajectories of these seeds start from (no simulation needed)."""
+        bends = np.stack([RopeEnv._random_bends(np.random.default_rng(s))[:N_BENDS] for s in seeds])
+        return anchored_chain_xy(bends).reshape(len(seeds), -1)
+
+    def config_pool(self) -> dict[str, np.ndarray]:
+        """Each split: the end of each of its 100 trajectories once as a goal, from a random time of another."""
+        key = (type(self), self._pool_variant())
+        if key not in _POOLS:
+            rng = np.random.default_rng(_name_seed(f"{self.name}-v2", "pool"))
+            _POOLS[key] = {split: np.stack([self._draw_config(rng, seeds, g) for g in range(len(seeds))])
+                           for split, seeds in self._trajectory_seeds().items()}
+        return _POOLS[key]
+
+    def _sample_config(self, rng: np.random.Generator) -> np.ndarray:
+        return self._draw_config(rng, self._trajectory_seeds()["train"])
+
+    def sample_training_config(self, rng: np.random.Generator) -> np.ndarray:
+        """A fresh pairing of the train split's trajectories (never a held-out one's start or goal)."""
+        return self._sample_config(rng)
+
+    def trajectory(self, seed: int) -> np.ndarray:
+        """The bends (TRAJECTORY_POKES + 1, 14) of one poked trajectory: a rest shape, then its pokes.
+
+        Simulated on first use and cached per process (the pool itself costs no simulation).
+        """
+        key = (type(self).__name__, int(seed))
+        if key not in _TRAJECTORIES:
+            rng = np.random.default_rng(int(seed))
+            self._set_rope(self._random_bends(rng))
+            states = [self.bend_angles()]
+            for _ in range(TRAJECTORY_POKES):
+                self._run_poke(*self._random_hitting_poke(rng))
+                states.append(self.bend_angles())
+            _TRAJECTORIES[key] = np.stack(states)
+        return _TRAJECTORIES[key]
+
+    def _goal_for(self, config: np.ndarray) -> np.ndarray:
+        self._set_rope(self.trajectory(int(config[0]))[-1])
+        return self.links_xy().ravel()
+
+    def _apply_config(self, config: np.ndarray) -> np.ndarray:
+        goal = self._goal_for(config)
+        self._set_rope(self.trajectory(int(config[1]))[int(config[2])])
+        return goal

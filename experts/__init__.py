@@ -30,6 +30,7 @@ _EXPERTS: dict[str, tuple[str, dict[str, Any]]] = {
     "bin": ("pear.experts.fetch:BinExpert", {}),
     "hollow": ("pear.experts.fetch:HollowExpert", {}),
     "rope": ("pear.experts.rope:RopePoker", {}),
+    "rope-v1": ("pear.experts.rope:RopePoker", {}),
     "rope-v0": ("pear.experts.rope:RopePoker", {}),
     # the authors' kitchen: twice as fast in free space and a shorter hook, so both tasks end by about half
     # of its 289 steps (their human demos: 38%)

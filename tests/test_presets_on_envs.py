@@ -66,7 +66,7 @@ def test_every_algorithm_resolves_on_every_env_or_says_why_not(algo, env):
 def test_the_trained_pairs_cover_every_algorithm_and_env():
     pairs = _trained_pairs()
     assert {a for a, _ in pairs} == set(ALGOS) and {e for _, e in pairs} == set(ENVS)
-    assert all(sum(e == env for _, e in pairs) >= 4 for env in ENVS)
+    assert all(sum(e == env for _, e in pairs) >= 3 for env in ENVS)  # PEAR-IRL, PEAR-BC and a baseline at least
 
 
 @pytest.mark.parametrize("algo, env", _trained_pairs())

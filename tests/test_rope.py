@@ -9,7 +9,7 @@ import pytest
 
 from pear.envs import rope
 from pear.envs.base import _draw_pool
-from pear.envs.rope import AnchoredRopeEnv, RopeEnv
+from pear.envs.rope import AnchoredRopeEnv, DrawnApartRopeEnv, RopeEnv
 from pear.experts.rope import RopePoker
 
 SAMPLE = range(12)  # train configurations used by the goal and expert tests (goals cached per process)
@@ -175,3 +175,68 @@ def test_poker_solves_the_anchored_rope_and_holds_it(anchored: AnchoredRopeEnv) 
             obs, _, _, _, info = anchored.step(expert.act(obs))
         wins += int(info["is_success"])
     assert wins >= 0.95 * len(SAMPLE)
+
+
+# ------------------------------------------------- rope-v2: start and goal drawn apart (pear/Rope-v2)
+@pytest.fixture(scope="module")
+def apart() -> DrawnApartRopeEnv:
+    return DrawnApartRopeEnv()
+
+
+def test_start_and_goal_come_from_different_trajectories(apart: DrawnApartRopeEnv) -> None:
+    pool = apart.config_pool()
+    for split, configs in pool.items():
+        assert configs.shape == (100, 3) and np.all(configs[:, 0] != configs[:, 1]), split
+        assert len(set(configs[:, 0])) == 100, split  # each of the split's trajectories ends as one goal
+    for i in SAMPLE[:4]:
+        obs, info = apart.reset(options={"split": "test", "index": i})
+        goal_seed, start_seed, t = pool["test"][i]
+        np.testing.assert_allclose(apart.bend_angles(), apart.trajectory(int(start_seed))[int(t)], atol=1e-12)
+        apart._set_rope(apart.trajectory(int(goal_seed))[-1])
+        np.testing.assert_allclose(apart.links_xy().ravel(), obs["desired_goal"], atol=1e-12)
+        # unrelated shapes, never already within δ
+        assert float(apart.goal_distance(obs["achieved_goal"], obs["desired_goal"])) > apart.delta
+
+
+def test_held_out_ropes_never_reach_training(apart: DrawnApartRopeEnv) -> None:
+    pool = apart.config_pool()
+    held_out = {float(x) for split in ("valid", "test") for x in pool[split][:, :2].ravel()}
+    train = set(pool["train"][:, :2].ravel())
+    assert not held_out & train
+    rng = np.random.default_rng(0)
+    fresh = np.stack([apart.sample_training_config(rng) for _ in range(500)])
+    assert not held_out & set(fresh[:, :2].ravel()) and set(fresh[:, :2].ravel()) <= train
+
+
+def test_pokes_are_weak_and_depend_on_the_rope(apart: DrawnApartRopeEnv, anchored: AnchoredRopeEnv) -> None:
+    """The force-limited pusher moves the rope less than the kinematic one, and less the more it drags."""
+    moved = {}
+    for env in (apart, anchored):
+        rng, out = np.random.default_rng(3), []
+        for i in SAMPLE[:6]:
+            env.reset(options={"split": "train", "index": i})
+            before = env.links_xy().ravel()
+            env._run_poke(*env._random_hitting_poke(rng))
+            out.append(np.linalg.norm(env.links_xy().ravel() - before))
+        moved[env] = np.mean(out)
+    assert moved[apart] < 0.4 * moved[anchored]
+    # the same poke through the tip and through the middle of the straight rope: the tip gives way further
+    shift = {}
+    for link in (14, 5):
+        apart._set_rope(np.zeros(rope.N_LINKS - 1))
+        xy = apart.links_xy()
+        apart._run_poke(xy[link] - np.array([0.0, 0.03]), np.pi / 2)
+        shift[link] = float(apart.links_xy()[link, 1] - xy[link, 1])
+    assert shift[14] > 1.2 * shift[5] > 0
+
+
+def test_poker_on_the_drawn_apart_rope(apart: DrawnApartRopeEnv) -> None:
+    """The expert's measured success within the 25 pokes (0.97 of the 100 train configurations; these 12: 11)."""
+    expert, wins = RopePoker(), 0
+    for i in SAMPLE:
+        obs, _ = apart.reset(options={"split": "train", "index": i})
+        expert.reset(apart, obs)
+        for _ in range(apart.horizon):
+            obs, _, _, _, info = apart.step(expert.act(obs))
+        wins += int(info["is_success"])
+    assert wins >= 11

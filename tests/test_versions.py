@@ -28,7 +28,8 @@ RESULTS = Path(__file__).resolve().parents[1] / "results"
 
 
 def test_short_names_mean_the_newest_version_and_ids_name_each():
-    assert pear.envs.resolve("rope").env_id == "pear/Rope-v1" and pear.envs.resolve("kitchen").env_id == "pear/Kitchen-v1"
+    assert pear.envs.resolve("rope").env_id == "pear/Rope-v2" and pear.envs.resolve("kitchen").env_id == "pear/Kitchen-v1"
+    assert pear.envs.resolve("rope-v1").env_id == "pear/Rope-v1" and pear.envs.family("rope-v1") == "rope"
     assert pear.envs.resolve("rope-v0").env_id == "pear/Rope-v0" and pear.envs.resolve("pear/Kitchen-v0").name == "kitchen-v0"
     assert [pear.envs.family(n) for n in ("rope-v0", "rope", "kitchen-v0", "hier-neg")] == ["rope", "rope", "kitchen",
                                                                                            "hier-neg"]
@@ -84,7 +85,10 @@ def test_run_folders_without_an_env_id_are_of_the_former_version(tmp_path):
     # the preset of rope-v0 it ran, not a variant of the anchored rope's; its cut, adaptive under a window cap,
     # is the cpu preset's earlier one
     assert load_run(run).algo == "pear-irl+relabel=adaptive"
+    # a recorded id names the version, whatever the short name meant then
     (run / "env.json").write_text(json.dumps({"env": "rope", "env_id": "pear/Rope-v1", "env_kwargs": {}}))
+    assert read_config(run).env == "rope-v1" and load_run(run).env == "rope-v1"
+    (run / "env.json").write_text(json.dumps({"env": "rope", "env_id": "pear/Rope-v2", "env_kwargs": {}}))
     assert read_config(run).env == "rope" and load_run(run).env == "rope"
 
 

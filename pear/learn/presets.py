@@ -50,8 +50,10 @@ CPU_ENV: dict[str, dict[str, Any]] = {
              "relabel_normalize": False, "q_thresh": -13.0, "rl_scale": 0.1, "bf16": False},
     "bin": {"steps": 100_000, "eval_every": 10_000},
     "hollow": {"steps": 100_000, "eval_every": 10_000},
-    # the anchored rope: the authors' no-op poke within 0.1 of the subgoal
-    "rope": {"steps": 40_000, "eval_every": 4_000, "repopulate_every": 10_000, "noop_within": 0.1},
+    # the anchored ropes: the authors' no-op poke within 0.1 of the subgoal; rope-v2 at the authors' 15k pokes
+    "rope": {"steps": 15_000, "eval_every": 1_500, "eval_episodes": 30, "eval_train_episodes": 10,
+             "repopulate_every": 5_000, "noop_within": 0.1},
+    "rope-v1": {"steps": 40_000, "eval_every": 4_000, "repopulate_every": 10_000, "noop_within": 0.1},
     # the authors' kitchen trains from one start: one train episode tells a deterministic policy's success
     # there; its 289-step episodes get 200 gradient updates each (why: docs/learning.md)
     "kitchen": {"steps": 60_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 1,

@@ -74,16 +74,18 @@ def read_config(run: str | os.PathLike):
 
 
 def recorded_env(run: str | os.PathLike, env: str) -> str:
-    """The env a run folder trained on: its config's ``env``, except where its env.json records no env id:
-    such a run was made before its env had versions, and a short name that has since moved to a newer
-    version (``pear.envs.UNVERSIONED``) means the older one there."""
-    from pear.envs import UNVERSIONED
+    """The env a run folder trained on, by the short name it has now: the one of the env id its env.json
+    records (a short name moves to each new version: ``rope`` of a ``pear/Rope-v1`` run is ``rope-v1``);
+    a run without an env id was made before its env had versions, and a short name that has moved since
+    (``pear.envs.UNVERSIONED``) means the oldest version there. An id no longer registered keeps ``env``."""
+    from pear.envs import REGISTRY, UNVERSIONED
 
-    if env not in UNVERSIONED:
-        return env
     path = Path(run) / ENV_FILE
     recorded = read_json(path) if path.is_file() else {}
-    return env if isinstance(recorded, dict) and recorded.get("env_id") else UNVERSIONED[env]
+    env_id = recorded.get("env_id") if isinstance(recorded, dict) else None
+    if not env_id:
+        return UNVERSIONED.get(env, env)
+    return next((e.name for e in REGISTRY.values() if e.env_id == env_id), env)
 
 
 def write_metrics(path: Path, rows: Sequence[dict]) -> None:
