@@ -112,3 +112,14 @@ def test_hierarchy_on_the_anchored_rope_proposes_bends_and_leaves_a_reached_subg
         Trainer(resolve("hier", "rope", "cpu", {**SMALL, "subgoal_range": 0.1}), tmp_path / "c")
     with pytest.raises(UsageError, match="no-op"):
         Trainer(resolve("hier", "pick", "cpu", {**SMALL, "noop_within": 0.1}), tmp_path / "d")
+
+
+def test_a_rope_demo_file_of_the_anchored_version_is_refused_by_the_drawn_apart_one(tmp_path, capsys):
+    demos = tmp_path / "r1.h5"
+    assert cli(["collect", "--env", "rope-v1", "--episodes", "1", "--out", str(demos)]) == 0
+    capsys.readouterr()
+    assert cli(["train", "--algo", "pear-bc", "--env", "rope", "--demos", str(demos), "--out",
+                str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pear/Rope-v1" in err[0] and "pear/Rope-v2" in err[0] and "--env rope-v1" in err[0]
+    assert not (tmp_path / "run" / "checkpoint.pt").exists()
