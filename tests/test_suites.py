@@ -142,3 +142,18 @@ def test_an_existing_demo_file_of_another_env_is_refused_before_any_job(tmp_path
             f"holds demos of {ID['maze']}, but env pick is {ID['pick']}" in proc.stderr, proc.stderr
     assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()} == before
     assert not (tmp_path / "runs").exists()
+
+
+def test_a_gathered_run_of_another_version_of_the_env_is_refused_not_skipped(tmp_path):
+    """A short name that has moved to a newer version since its run was gathered (rope was pear/Rope-v1)."""
+    (tmp_path / "s.toml").write_text('description = "x"\n[[jobs]]\nseed = 0\nenv = "rope"\nalgo = "flat"\n')
+    gathered = tmp_path / "results" / "flat-rope-s0"
+    gathered.mkdir(parents=True)
+    (gathered / "config.json").write_text(json.dumps({"algo": "flat", "env": "rope", "seed": 0}))
+    (gathered / "env.json").write_text(json.dumps({"env": "rope", "env_id": "pear/Rope-v1", "env_kwargs": {}}))
+    (gathered / "metrics.jsonl").write_text(json.dumps({"step": 0, "test_success": 0.5, "final": True}) + "\n")
+    proc = sweep("--suite", "s.toml", "--out", "runs", "--harvest", "results", cwd=tmp_path, check=False)
+    err = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(err) == 1, proc.stderr[-2000:]
+    assert "pear/Rope-v1" in err[0] and "pear/Rope-v2" in err[0] and 'env = "rope-v1"' in err[0]
+    assert not (tmp_path / "runs").exists()

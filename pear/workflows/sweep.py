@@ -37,7 +37,7 @@ from typing import Any, Callable, Iterable, Sequence
 from filelock import FileLock, Timeout
 
 from pear.errors import DataError, Interrupted, SystemRefused, UsageError
-from pear.learn.run_folder import METRICS
+from pear.learn.run_folder import METRICS, read_json, recorded_env
 from pear.outputs import is_busy, is_temporary, write_text
 from pear.overrides import parse_sets
 
@@ -395,9 +395,22 @@ HARVEST = ("config.json", "env.json", "metrics.jsonl", "provenance.json", "demos
 
 def harvested(job: Job, dest_root: str | os.PathLike) -> bool:
     """Whether ``dest_root/<job name>/`` holds a finished run (its metrics end with the final evaluation):
-    a sweep on a fresh machine, whose run folders are gone, skips it."""
+    a sweep on a fresh machine, whose run folders are gone, skips it. A finished run of another version of
+    the job's env (a short name that has moved to a newer version since) is a UsageError, never a skip."""
     rows = Path(dest_root) / job.name / METRICS
-    return rows.is_file() and bool(last_metrics(rows.parent).get("final"))
+    if not (rows.is_file() and last_metrics(rows.parent).get("final")):
+        return False
+    env = job.spec.get("env")
+    if env is not None:
+        from pear.envs import resolve as resolve_env
+
+        config = read_json(rows.parent / "config.json")
+        ran = recorded_env(rows.parent, str(config.get("env", env))) if isinstance(config, dict) else env
+        if ran != env:
+            raise UsageError(f"{rows.parent} holds a finished run of {ran} ({resolve_env(ran).env_id}), but job "
+                             f"{job.name} trains env {env} ({resolve_env(env).env_id}): name the version in the "
+                             f"suite (env = \"{ran}\") to keep that run")
+    return True
 
 
 def harvest(result: JobResult, dest_root: str | os.PathLike) -> Path | None:
