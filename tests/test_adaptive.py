@@ -155,7 +155,7 @@ def test_the_report_draws_the_statistics_and_refuses_bad_ones(demos, tmp_path, c
     assert f"{entries[-1]['subgoals_mean']:.1f} subgoals/demo" in (tmp_path / "rep" / "table_grid.md").read_text()
     relabel = (tmp_path / "rep" / "table_relabel.md").read_text().splitlines()
     first = entries[0]
-    assert len(relabel) == 3 and relabel[2].startswith(f"| {ENV} | pear-bc+") and (
+    assert len(relabel) == 3 and relabel[2].startswith(f"| {ENV} | PEAR-BC · adaptive (reach 3) · ") and (
         f" | 0 | 0: {first['subgoals_mean']:.1f} ({first['subgoals_min']}–{first['subgoals_max']}), "
         f"{first['segment_mean']:.0f} steps, {100 * first['ended_threshold']:.0f}% |") in relabel[2]
     names = [Path(f).name for f in built["figures"]]

@@ -29,12 +29,24 @@ window.addEventListener("load", () => {
   for (const img of document.images) {
     if (!img.complete || img.naturalWidth === 0) out.broken.push(img.getAttribute("src"));
   }
-  for (const el of document.querySelectorAll("table, .figs, figure, img, .scroll, pre")) {
-    if (hidden(el)) continue;
-    const box = el.getBoundingClientRect();
-    if (box.right > width + 1 || box.left < -1) out.wide.push(what(el) + ": " + Math.round(box.right) + " px");
+  // every element past the window's edge that holds no other such element (the one to fix), and every scroll
+  // box whose content is wider than the box (a grid that does not fit, even if it scrolls)
+  const past = (el) => { const box = el.getBoundingClientRect(); return box.right > width + 1 || box.left < -1; };
+  for (const el of document.querySelectorAll("body *")) {
+    if (hidden(el) || el.id === "pear-probe") continue;
+    if (past(el) && ![...el.children].some(past)) out.wide.push(what(el) + ": right edge at " + Math.round(el.getBoundingClientRect().right) + " px");
     if (el.classList.contains("scroll") && el.scrollWidth > el.clientWidth + 1)
       out.wide.push(what(el) + ": content " + el.scrollWidth + " px in " + el.clientWidth);
+  }
+  // and text that runs out of its box (a word too long to wrap)
+  const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
+  for (let node; (node = walker.nextNode());) {
+    if (hidden(node.parentElement)) continue;
+    const range = document.createRange();
+    range.selectNodeContents(node);
+    const box = range.getBoundingClientRect();
+    if (box.right > width + 1) out.wide.push(what(node.parentElement) + ": text to " + Math.round(box.right) + " px: "
+                                             + node.textContent.slice(0, 60));
   }
   const pre = document.createElement("pre");
   pre.id = "pear-probe";

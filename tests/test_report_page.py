@@ -49,7 +49,7 @@ def test_grid_cells_are_the_hand_computed_ones(runs):
     md = table_grid(summary(find_runs([runs])))
     assert "| pick | **0.50** [0.20, 0.90] ×3 (0.92); 1.0 subgoals/demo |" in md or "| pick | **0.50** [" in md
     assert "| _0.30 ×1_ |" in md and "| _0.60, range 0.50–0.70, ×2_ (0.16) |" in md
-    assert "| average | 0.55 | 0.55 | – |" in md and "average over the paper's envs at their current versions: maze, pick" in md
+    assert "| average | 0.55 | 0.55 | – |" in md and "Average over the paper's envs at their current versions: maze, pick" in md
 
 
 def test_bold_is_the_best_mean_and_every_interval_that_overlaps_it(tmp_path):

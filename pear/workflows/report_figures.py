@@ -3,7 +3,6 @@ segments, ablation figures, performance profiles and the subgoal pictures render
 
 from __future__ import annotations
 
-import zlib
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
@@ -11,8 +10,8 @@ import numpy as np
 
 from pear.errors import DataError, UsageError
 from pear.learn.run_folder import DEMO0_FILE, METRICS, read_json
-from pear.workflows.report_runs import (CUT_FIELDS, RELABEL_PREFIX, Run, group, paper_order, paper_success, relabel_entries,
-                                       value_key)
+from pear.workflows.report_runs import (CUT_FIELDS, RELABEL_PREFIX, Run, group, method_name, paper_order, paper_success,
+                                       relabel_entries, value_key)
 from pear.workflows.report_stats import PEAR_LABELS, aligned, chosen_entries
 
 
@@ -62,15 +61,23 @@ def extra_colours(n: int) -> list[str]:
     return [to_hex(hsv_to_rgb(((0.11 + 0.618034 * k) % 1.0, 0.75, 0.85 if k % 2 else 0.6))) for k in range(n)]
 
 
+def _distance(a: str, b: str) -> float:
+    from matplotlib.colors import to_rgb
+
+    return float(np.linalg.norm(np.subtract(to_rgb(a), to_rgb(b))))
+
+
 def page_colours(names: Sequence[str]) -> dict[str, str]:
     """The colour of every method name of one page: PALETTE's where it has one, the others in the order
-    given from :func:`extra_colours`, none twice and none the reference grey; every figure of the page takes
-    these."""
+    given from :func:`extra_colours`, each far from every colour already on the page where the page leaves
+    room (else the next one), none twice and none the reference grey; every figure of the page takes these."""
     out = {n: PALETTE[n] for n in names if n in PALETTE}
-    free = iter(c for c in extra_colours(len(names) + len(PALETTE)) if c not in out.values())
+    pool = [c for c in extra_colours(4 * len(names) + 16) if c not in PALETTE.values()]
     for n in dict.fromkeys(names):
         if n not in out:
-            out[n] = next(free)
+            taken = [*out.values(), REFERENCE_GREY]
+            free = [c for c in pool if c not in taken]
+            out[n] = next((c for c in free if min(_distance(c, t) for t in taken) >= 0.3), free[0])
     return out
 
 
@@ -322,7 +329,9 @@ def plot_ablations(runs: list[Run], out_dir: Path, colours: dict[str, str]) -> l
             if len(steps):
                 _draw_curve(ax, steps, vals, members[0].method + (" (base)" if label == base else ""),
                             colours[members[0].method], len(members), bold=label == base)
-        base_name = base_entry[0][1][0].method if base_entry else base
+        # a base that did not run is named as its arms would be, its cut theirs (unless the cut is the factor)
+        base_name = (base_entry[0][1][0].method if base_entry else
+                     method_name(base, "" if factor == CUT_FACTOR else swept[0][1][0].cut))
         ax.set_xlabel("environment steps")
         ax.set_ylabel("test success")
         ax.set_title(_wrap(f"{env}: {base_name}, {factor}", 70), fontsize=10)
@@ -401,12 +410,6 @@ def plot_intervals(runs: list[Run], out_dir: Path, colours: dict[str, str], key:
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
-
-
-def matplotlib_hex(rgba: Sequence[float]) -> str:
-    from matplotlib.colors import to_hex
-
-    return to_hex(rgba)
 
 
 def plot_profiles(runs: list[Run], out_dir: Path, colours: dict[str, str], key: str = "test_success") -> Path | None:

@@ -28,9 +28,9 @@ table.grid th { font-size: 12px; white-space: normal; min-width: 6em; max-width:
 table.grid td b { color: #000; } .sub { display: block; font-size: 11px; color: #666; } .few, .few .sub { color: #9a9a9a; }
 tr.part td { background: #fafafa; color: #555; font-size: 12px; font-style: italic; }
 .figs { display: grid; grid-template-columns: repeat(2, minmax(0, 1fr)); gap: 10px 22px; align-items: start; }
-.figs.one { grid-template-columns: minmax(0, 1fr); }
+.figs.one { grid-template-columns: minmax(0, 1fr); } .figs figure.wide { grid-column: 1 / -1; }
 figure { margin: 6px 0 12px; min-width: 0; } figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
-figcaption { font-size: 12.5px; color: #444; } .ablation { min-width: 0; } .ablation table { font-size: 12.5px; }
+figcaption { font-size: 12.5px; color: #444; } h3, figcaption, td { overflow-wrap: anywhere; } .ablation { min-width: 0; } .ablation table { font-size: 12.5px; }
 .muted { color: #666; } code { font-size: 12px; word-break: break-all; } details { margin: 6px 0; } .scroll { overflow-x: auto; max-width: 100%; }
 nav ul { columns: 3; font-size: 13.5px; margin: 6px 0; } .flag { color: #a33; }
 .swatch { display: inline-block; width: 10px; height: 10px; border-radius: 2px; margin-right: 5px; vertical-align: baseline; }
@@ -92,7 +92,7 @@ with the deterministic actor; test configurations are held out from the demos an
 confidence interval of the mean [low, high] from three seeds on, else the range over seeds; in grey: fewer than
 three seeds. Bold: the env's best mean among cells with three seeds or more, and every such cell whose interval
 overlaps the best one's. In parentheses {{ paper_note }}, and our difference to it; where the runs logged
-it, the mean subgoals per demo of their last re-population of D_g. The {{ average_note }}: one average per
+it, the mean subgoals per demo of their last re-population of D_g. {{ average_note }}; one average per
 method, everywhere on this page. A config and seed is counted once: a second run of it (same config, another
 folder) is marked as a repeat and left out.</p>
 
@@ -115,11 +115,11 @@ Methods on different env sets are not ranked against each other: compare rows wi
 both have three seeds or more, with a stratified-bootstrap 95% CI; above 0.5 X tends to win.</p>{% endif %}{% endif %}
 
 {% for section in sections %}<h2 id="env-{{ section.anchor }}">Figures: {{ section.name }}</h2>
-<div class="figs">{% for f in section.figures %}<figure><a href="{{ f.src }}"><img src="{{ f.src }}" alt="{{ f.name }}"></a><figcaption><b>{{ f.name }}</b>. {{ f.caption }}</figcaption></figure>
+<div class="figs">{% for f in section.figures %}<figure class="{{ 'wide' if f.wide }}"><a href="{{ f.src }}"><img src="{{ f.src }}" alt="{{ f.name }}"></a><figcaption><b>{{ f.name }}</b>. {{ f.caption }}</figcaption></figure>
 {% endfor %}</div><p><a href="#top">top</a></p>
 {% endfor %}
 {% if overall %}<h2 id="figures-all">Figures over environments</h2>
-<div class="figs">{% for f in overall %}<figure><a href="{{ f.src }}"><img src="{{ f.src }}" alt="{{ f.name }}"></a><figcaption><b>{{ f.name }}</b>. {{ f.caption }}</figcaption></figure>
+<div class="figs">{% for f in overall %}<figure class="{{ 'wide' if f.wide }}"><a href="{{ f.src }}"><img src="{{ f.src }}" alt="{{ f.name }}"></a><figcaption><b>{{ f.name }}</b>. {{ f.caption }}</figcaption></figure>
 {% endfor %}</div>{% endif %}
 {% if ablations %}<h2 id="ablations">Ablations</h2>
 <p class="muted">One per factor: the base method and the runs that change that factor alone, with their mean
@@ -205,6 +205,17 @@ MAX_GRID_COLUMNS = 8
 MAX_GRID_ROWS = 16
 
 
+#: a figure wider than this many pixels (small multiples) takes a row of the page to itself
+WIDE_FIGURE = 900
+
+
+def png_width(path: Path) -> int:
+    """The width of a PNG in pixels, from its header (0 for a file that is not one)."""
+    with open(path, "rb") as f:
+        head = f.read(24)
+    return int.from_bytes(head[16:20], "big") if head[:8] == b"\x89PNG\r\n\x1a\n" else 0
+
+
 def _anchor(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_-]+", "-", name).strip("-") or "env"
 
@@ -252,7 +263,8 @@ def write_page(path: Path, runs: Sequence[Run], rows: list[dict[str, Any]], aggr
     from pear.workflows.report_stats import MIN_SEEDS_CI, average_note, grid, spread
 
     out_dir = path.parent
-    fig = lambda p, caption: {"src": os.path.relpath(p, out_dir), "name": Path(p).stem, "caption": caption}  # noqa: E731
+    fig = lambda p, caption: {"src": os.path.relpath(p, out_dir), "name": Path(p).stem, "caption": caption,  # noqa: E731
+                              "wide": png_width(Path(p)) > WIDE_FIGURE}
     by_env: dict[str, list[dict[str, Any]]] = {}
     for section, p, caption in figures:
         by_env.setdefault(section, []).append(fig(p, caption))

@@ -293,9 +293,11 @@ def grid(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 def average_note(g: dict[str, Any]) -> str:
     """Which envs the averages of a grid cover, in words: the paper's at their current versions that have runs
-    (a method that ran fewer names its own)."""
-    missing = [e for e in g["paper_envs"] if e not in g["covered"]]
-    return (f"average over the paper's envs at their current versions: {', '.join(g['covered']) or 'none here'}"
+    (a method that ran fewer names its own), and those without any."""
+    missing = [e for e in g["paper_envs"] if e not in g["current"]]
+    if not g["average"]:
+        return "No average: no method ran on two or more of the paper's envs at their current versions"
+    return (f"Average over the paper's envs at their current versions: {', '.join(g['covered'])}"
             + (f" ({', '.join(missing)}: no runs of the current version here)" if missing else ""))
 
 
