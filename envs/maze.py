@@ -21,21 +21,25 @@ differ in the grid, what bounds the table and the layout generator (docs/environ
   ring). The vertical wall stands in column 3..7, the horizontal one in row 4..7; the gates of the
   horizontal wall lie in columns [1, W_P-1] and [W_P+1, 8], those of the vertical wall in rows [1, H_P-1]
   and [H_P+1, 8], so no gate is at the grid's edge. A gate is 5.2 cm wide along x (in the horizontal
-  wall) and 5.4 cm along y. Start cell (1, 3) and goal cell (9, 9) are fixed, so every layout asks for two
-  gates; the 3 to 4 mm slits between neighbouring blocks and the 4 to 7 mm ones at the tray are far
-  narrower than the fingers.
+  wall) and 5.4 cm along y; the 3 to 4 mm slits between neighbouring blocks and the 4 to 7 mm ones at the
+  tray are far narrower than the fingers. The grip point is pinned 3 cm above the table (the authors'
+  heights, fingertips 2.85 cm below the blocks' tops, so no wall can be passed over). Start cell (1, 5) and
+  goal cell (9, 9) are fixed; the episode starts with the gripper where the authors' setup leaves it, 16 cm
+  above the table over the start cell, and the first step lowers it: onto the table, or, where the
+  horizontal wall fills row 5 with no gate in column 1, onto that wall's top (see :class:`AuthorsMazeEnv`).
 
 Walls are pre-declared 4.6 x 4.6 x 4 cm box geoms, one per cell: a block not in use is switched off
 (``contype = conaffinity = 0``, alpha 0), so it neither collides nor shows. The blocks are compiled
 colliding, because MuJoCo leaves geoms that cannot collide at compile time out of collision detection for
 good.
 
-Start and goal are cell centres at gripper height. ``goal_mode="random"`` (v0's default): a random cell in
-one room and a random cell in another room. ``"fixed"`` (v1's default, as the authors): v0 start (1, 1),
-goal (W-2, H-2), opposite corners; v1 the authors' cells. The configuration vector is
+Start and goal are cell centres, the goal at the episode's gripper height. ``goal_mode="random"`` (v0's
+default): a random cell in one room and a random cell in another room. ``"fixed"`` (v1's default, as the
+authors): v0 start (1, 1), goal (W-2, H-2), opposite corners; v1 the authors' cells. The configuration vector is
 ``[W_P, H_P, gate_left_i, gate_right_i, gate_low_j, gate_high_j, start_i, start_j, goal_i, goal_j]``.
-At reset the arm is put at rest over the start cell: from a home pose it follows the mocap for
-``SETTLE_STEPS`` physics steps with all walls off (a pure function of the start cell, cached per cell).
+At reset the arm is put at rest over the start cell (v0 at the episode's height, v1 at the authors' start
+height): from a home pose it follows the mocap for ``SETTLE_STEPS`` physics steps with all walls off (a pure
+function of the start cell, cached per cell).
 
 Observation, ``obs_mode="grid"`` (default, the paper's [p, M]): grip-site xyz (3) + the wall grid (1 =
 wall; v0 121 cells, 124 in all; v1 110, 113 in all, the paper's stated size of M). Grid convention:
@@ -84,9 +88,15 @@ AUTHORS_WALL_COLS = (3, 7)
 AUTHORS_WALL_ROWS = (4, 7)
 #: the last column (row) a gate of the horizontal (vertical) wall may take
 AUTHORS_LAST_GATE = 8
-AUTHORS_START, AUTHORS_GOAL = (1, 3), (9, 9)
-#: height of the gripper point (grip site) above the table: fingertips about 6 mm above the table
+#: v1's start cell is where the authors' setup leaves the gripper (their ``_env_setup`` target 1.13, 0.75 is 1 mm
+#: from its centre; the cell (1, 3) their generator keeps free is never used); their goal cell
+AUTHORS_START, AUTHORS_GOAL = (1, 5), (9, 9)
+#: height of the gripper point (grip site) above the table during v0's episodes: fingertips about 6 mm above it
 GRIP_HEIGHT = 0.025
+#: v1: the authors pin the gripper frame at 0.45 m during episodes (grip point 0.43, fingertips 11.5 mm above the
+#: table, 28.5 mm below the blocks' tops) and leave it at 0.58 m (grip point 0.56) after their setup, above the walls
+AUTHORS_GRIP_HEIGHT = 0.03
+AUTHORS_START_HEIGHT = 0.16
 #: mocap orientation of the Fetch envs: gripper pointing down
 DOWN_QUAT = (0.7071067811865476, 0.0, 0.7071067811865476, 0.0)
 #: physics steps that bring the arm from its home pose to rest over a start cell
@@ -161,6 +171,11 @@ class FourRoomMaze(PearGoalEnv):
     fixed_cells: ClassVar[tuple[tuple[int, int], tuple[int, int]]]
     #: obs_mode="ego": the window reaches this many cells each way (every free cell sees every other)
     ego_reach: ClassVar[int]
+    #: grip point's height above the table, pinned during episodes
+    grip_height: ClassVar[float] = GRIP_HEIGHT
+    #: grip point's height above the table where the arm waits over the start cell at reset; None: grip_height.
+    #: Above the walls, the first step lowers the gripper onto the table, or onto the block under it.
+    start_height: ClassVar[float | None] = None
     #: metres of mocap displacement per unit of a[:2]
     action_scale: ClassVar[float] = 0.05
 
@@ -216,12 +231,14 @@ class FourRoomMaze(PearGoalEnv):
         arm = np.array([model.body(b).name.startswith("robot0:") and b not in gripper for b in model.geom_bodyid])
         model.geom_rgba[arm, 3] = 0.3
         model.geom_rgba[model.geom_bodyid == model.body("robot0:mocap").id, 3] = 0.0  # hide the mocap's axis lines
-        # grip site below the gripper frame when pointing down: mocap height that puts it at GRIP_HEIGHT
+        # grip site below the gripper frame when pointing down: mocap height that puts it at grip_height
         rot = np.empty(9)
         mujoco.mju_quat2Mat(rot, np.array(DOWN_QUAT))
         site_offset = rot.reshape(3, 3) @ model.site_pos[self._grip_id]
-        self.goal_height = TABLE_TOP + GRIP_HEIGHT
+        self.goal_height = TABLE_TOP + self.grip_height
         self._mocap_z = self.goal_height - site_offset[2]
+        self._start_mocap_z = (self._mocap_z if self.start_height is None
+                               else TABLE_TOP + self.start_height - site_offset[2])
         self._grid = np.zeros((gw, gh), dtype=bool)
         ego = 2 * self.ego_reach + 1
         self._obs_buf = np.zeros(3 + {"grid": gw * gh, "gates": 8, "ego": ego ** 2}[self.obs_mode])
@@ -230,16 +247,17 @@ class FourRoomMaze(PearGoalEnv):
         self._set_blocks(self._grid, model)
         self._start_cache: dict[tuple[int, int], np.ndarray] = {}
         self._home_qpos = self._settle(model, data, np.zeros(model.nq), self.cell_center(gw // 2, gh // 2),
-                                       3 * SETTLE_STEPS)
+                                       self._mocap_z, 3 * SETTLE_STEPS)
         self._half_extents = self._finger_half_extents(model, data)
         return model, data
 
     def _settle(self, model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray, target: np.ndarray,
-                steps: int) -> np.ndarray:
-        """Arm joint positions at rest with the gripper over ``target`` (walls off; a pure function of its inputs)."""
+                mocap_z: float, steps: int) -> np.ndarray:
+        """Arm joint positions at rest with the gripper frame at ``mocap_z`` over ``target`` (walls off; a pure
+        function of its inputs)."""
         mujoco.mj_resetData(model, data)
         data.qpos[:] = qpos
-        data.mocap_pos[self._mocap_id] = [target[0], target[1], self._mocap_z]
+        data.mocap_pos[self._mocap_id] = [target[0], target[1], mocap_z]
         data.mocap_quat[self._mocap_id] = DOWN_QUAT
         mujoco.mj_step(model, data, nstep=steps)
         return data.qpos.copy()
@@ -317,7 +335,8 @@ class FourRoomMaze(PearGoalEnv):
         qpos = self._start_cache.get(start)
         if qpos is None:
             self._set_blocks(np.zeros(self.grid_shape, dtype=bool), self.model)
-            qpos = self._settle(self.model, self.data, self._home_qpos, self.cell_center(*start), SETTLE_STEPS)
+            qpos = self._settle(self.model, self.data, self._home_qpos, self.cell_center(*start),
+                                self._start_mocap_z, SETTLE_STEPS)
             self._start_cache[start] = qpos
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = qpos
@@ -533,7 +552,11 @@ class MazeEnv(FourRoomMaze):
 
 class AuthorsMazeEnv(FourRoomMaze):
     """The maze the authors' code ran (``pear/Maze-v1``): 10 x 11 blocks on their 4.9 x 5.0 cm pitch filling
-    the table inside its tray walls, their wall and gate ranges, start (1, 3) and goal (9, 9) fixed."""
+    the table inside its tray walls, their wall and gate ranges, their gripper heights, start (1, 5) and goal
+    (9, 9) fixed. The start is where their setup leaves the gripper, above the walls: in the layouts whose
+    horizontal wall fills row 5 with no gate in column 1 (17% of the pool), the first step lowers it onto that
+    wall's block, where it rests, slides along the wall's top and drops off into whichever room (or gate) it
+    is moved over, as in their simulation."""
 
     task = "Move the closed gripper through the gates of the authors' four-room maze to the red goal."
     grid_shape = AUTHORS_SHAPE
@@ -544,6 +567,8 @@ class AuthorsMazeEnv(FourRoomMaze):
     tray = AUTHORS_TRAY
     fixed_cells = (AUTHORS_START, AUTHORS_GOAL)
     ego_reach = max(AUTHORS_SHAPE) - 1
+    grip_height = AUTHORS_GRIP_HEIGHT
+    start_height = AUTHORS_START_HEIGHT
 
     def __init__(self, goal_mode: str = "fixed", render_mode: str | None = None,
                  width: int = 480, height: int = 480, obs_mode: str = "grid") -> None:

@@ -17,6 +17,11 @@ from typing import Any
 import numpy as np
 
 GAIN = 6.0
+#: how far from a gripper resting on a wall block's top the way down is looked for: the block's half-side plus the
+#: planner's grown footprint, with room to spare
+ON_WALL_REACH = 0.06
+#: a gripper this far above the goal's height is not on the table (it rests on a wall's top, or is still coming down)
+ON_WALL_RISE = 0.01
 
 
 class RRTExpert:
@@ -72,7 +77,12 @@ class RRTExpert:
                 self._k, self._best, self._stall = 1, np.inf, 0
                 target = self.path[min(self._k, len(self.path) - 1)]
         a = GAIN * (target - pos)
-        a /= max(1.0, float(np.max(np.abs(a))))
+        if obs["achieved_goal"][2] > obs["desired_goal"][2] + ON_WALL_RISE and not self.point_free(pos)[0]:
+            # on a wall's top the pinned weld presses the fingers onto the block, and friction holds a gentle
+            # push for dozens of steps: push at full speed to the way down
+            a /= max(float(np.max(np.abs(a))), 1e-12)
+        else:
+            a /= max(1.0, float(np.max(np.abs(a))))
         return np.array([a[0], a[1], 0.0, 0.0], dtype=np.float32)
 
     # ------------------------------------------------------------- collision
@@ -124,6 +134,8 @@ class RRTExpert:
         start, goal = np.asarray(start, dtype=np.float64), np.asarray(goal, dtype=np.float64)
         if not self.point_free(start)[0]:  # pressed into a wall's margin: first step back out of it
             out = self._nearest_free(start)
+            if out is None:  # resting on a wall's top (pear/Maze-v1's start): off its nearer side, toward the goal
+                out = self._nearest_free(start, radius=ON_WALL_REACH, toward=goal)
             return np.concatenate([start[None], self.plan(out, goal)]) if out is not None else np.stack([start, goal])
         if self.segments_free(start, goal)[0]:
             return np.stack([start, goal])
@@ -144,14 +156,21 @@ class RRTExpert:
                 return self.shortcut(path if side == 0 else path[::-1])
         return np.stack([start, goal])
 
-    def _nearest_free(self, p: np.ndarray, radius: float = 0.03, res: float = 0.001) -> np.ndarray | None:
-        """The free point of a fine grid around p that is closest to p (None if there is none)."""
+    def _nearest_free(self, p: np.ndarray, radius: float = 0.03, res: float = 0.001,
+                      toward: np.ndarray | None = None) -> np.ndarray | None:
+        """The free point of a fine grid around p that is closest to p (None if there is none); with ``toward``,
+        of the free points within one grid step of the closest distance, the one closest to ``toward`` (a
+        gripper on a wall's centre line is as close to either side)."""
         r = np.arange(-radius, radius + res / 2, res)
         cand = p + np.stack(np.meshgrid(r, r, indexing="ij"), axis=-1).reshape(-1, 2)
         cand = cand[self.point_free(cand)]
         if len(cand) == 0:
             return None
-        return cand[int(np.argmin(_sq_dist(p[None], cand)[0]))]
+        d2 = _sq_dist(p[None], cand)[0]
+        if toward is None:
+            return cand[int(np.argmin(d2))]
+        near = cand[np.sqrt(d2) <= np.sqrt(d2.min()) + res]
+        return near[int(np.argmin(_sq_dist(np.asarray(toward)[None], near)[0]))]
 
     def _extend(self, tree: _Tree, q: np.ndarray) -> np.ndarray:
         """Steer the nearest node towards each sample; add the free edges; return the new node indices."""

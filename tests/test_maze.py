@@ -352,21 +352,21 @@ def v1():
 
 def test_the_authors_layouts_follow_their_generator(v1):
     """All 300 configurations: their wall ranges (column 3..7, row 4..7), one gate per wall segment and none
-    at the grid's edge, no border ring, their fixed start (1, 3) and goal (9, 9) cells."""
+    at the grid's edge, no border ring, their fixed start (1, 5) and goal (9, 9) cells."""
     assert isinstance(v1, AuthorsMazeEnv) and v1.grid_shape == (10, 11) and v1.goal_mode == "fixed"
     pool = v1.config_pool()
     for cfg in np.concatenate([pool[s] for s in ("train", "valid", "test")]):
         wc, wr, (gl, gr, gd, gu), start, goal = fields(cfg)
         assert 3 <= wc <= 7 and 4 <= wr <= 7
         assert 1 <= gl <= wc - 1 and wc + 1 <= gr <= 8 and 1 <= gd <= wr - 1 and wr + 1 <= gu <= 8
-        assert start == (1, 3) and goal == (9, 9)
+        assert start == (1, 5) and goal == (9, 9)
         grid = AuthorsMazeEnv.layout_grid(cfg)
         expected = np.zeros((10, 11), dtype=bool)
         expected[wc, :] = expected[:, wr] = True
         for g in ((gl, wr), (gr, wr), (wc, gd), (wc, gu)):
             expected[g] = False
         np.testing.assert_array_equal(grid, expected)
-        assert reachable(np.pad(grid, 1, constant_values=True), (2, 4), (10, 10))  # the tray around the grid
+        assert reachable(np.pad(grid, 1, constant_values=True), (2, 6), (10, 10))  # the tray around the grid
 
 
 def test_the_authors_pool_holds_300_distinct_layouts_and_no_held_out_one_trains(v1):
@@ -402,11 +402,62 @@ def test_the_authors_geometry_pitch_gates_and_tray(v1):
     assert 2 * 0.049 - 0.046 - fingers > 0.02  # gates leave about a centimetre of play on each side
 
 
+def _starts_on_a_wall(cfg):
+    wc, wr, gates, start, goal = fields(cfg)
+    return bool(AuthorsMazeEnv.layout_grid(cfg)[start])
+
+
+def _finger_bottom(env):
+    """Lowest point of the closed fingers (their boxes point down)."""
+    m, d = env.model, env.data
+    ids = [m.geom(n).id for n in ("robot0:r_gripper_finger_link", "robot0:l_gripper_finger_link")]
+    return min(d.geom_xpos[g][2] - (np.abs(d.geom_xmat[g].reshape(3, 3)) @ m.geom_size[g])[2] for g in ids)
+
+
+def test_the_authors_start_and_heights(v1):
+    """Their setup leaves the grip point at (1.13, 0.75, 0.56), over cell (1, 5); from the first step on it is
+    pinned at 0.43, the fingertips 11.5 mm above the table and 28.5 mm below the blocks' tops (0.40 to 0.44),
+    so no wall is passed over."""
+    split, index = _find(v1, lambda wc, wr, gates, start, goal: wr != 5)
+    obs, _ = v1.reset(options={"split": split, "index": index})
+    np.testing.assert_allclose(obs["achieved_goal"], [1.13, 0.75, 0.56], atol=1.5e-3)
+    assert v1.cell_of(obs["achieved_goal"]) == (1, 5) == v1.layout()["start"]
+    assert _finger_bottom(v1) > 0.44 + 0.09  # the arm waits well above the walls
+    for _ in range(5):
+        obs = v1.step(np.zeros(4, dtype=np.float32))[0]
+    assert obs["achieved_goal"][2] == pytest.approx(0.43, abs=1e-3) and v1.goal_height == pytest.approx(0.43)
+    assert _finger_bottom(v1) == pytest.approx(0.4115, abs=1e-3)
+    np.testing.assert_allclose(obs["achieved_goal"][:2], v1.cell_center(1, 5)[:2], atol=1e-3)
+    np.testing.assert_allclose(obs["desired_goal"], [1.08 + 9 * 0.049, 0.95, 0.43])
+
+
+def test_a_start_over_a_wall_rests_on_the_block_and_drops_off_into_a_room(v1):
+    """Where the horizontal wall fills row 5 with no gate in column 1 (about a sixth of the pool), the first
+    steps lower the gripper onto that block: it rests on its top, not pushed aside, and moved over the upper
+    room it drops to the table there, as in the authors' simulation."""
+    pool = v1.config_pool()
+    share = np.mean([_starts_on_a_wall(c) for s in ("train", "valid", "test") for c in pool[s]])
+    assert 0.1 < share < 0.25
+    split, index = _find(v1, lambda wc, wr, gates, start, goal: wr == 5 and gates[0] != 1)
+    obs, _ = v1.reset(options={"split": split, "index": index})
+    assert v1.wall_grid()[1, 5]
+    for _ in range(6):
+        obs, _, _, _, info = v1.step(np.zeros(4, dtype=np.float32))
+    assert not info["unstable"]
+    assert _finger_bottom(v1) == pytest.approx(0.44, abs=2e-3)  # on the block's top
+    np.testing.assert_allclose(obs["achieved_goal"][:2], v1.cell_center(1, 5)[:2], atol=1.5e-3)
+    for _ in range(6):
+        obs, _, _, _, info = v1.step(np.array([0.0, 1.0, 0.0, 0.0], dtype=np.float32))
+    i, j = v1.cell_of(obs["achieved_goal"])
+    assert i < v1.layout()["wall_col"] and j > 5 and not v1.wall_grid()[i, j]  # in the upper-left room
+    assert obs["achieved_goal"][2] == pytest.approx(0.43, abs=2e-3) and not info["unstable"]
+
+
 def test_the_authors_maze_resets_to_its_start_observes_its_grid_and_holds_at_the_tray(v1):
     obs, _ = v1.reset(options={"split": "test", "index": 5})
     assert obs["observation"].shape == (3 + 110,)
     np.testing.assert_array_equal(obs["observation"][3:], v1.wall_grid().ravel().astype(float))
-    assert v1.cell_of(obs["achieved_goal"]) == (1, 3)
+    assert v1.cell_of(obs["achieved_goal"]) == (1, 5)
     np.testing.assert_allclose(obs["desired_goal"], v1.cell_center(9, 9))
     a = np.array([-1.0, 0.0, 0.0, 0.0])  # towards the tray wall at x = 1.052
     for _ in range(20):
@@ -429,8 +480,10 @@ def test_the_authors_maze_has_no_symmetry_to_augment_with():
 
 
 def test_the_expert_solves_the_authors_mazes(v1):
+    """A sample of the train layouts and the first five whose start is on a wall's top."""
     expert = make_expert("maze")
-    results = [run_episode(v1, expert, "train", i)[0] for i in range(0, 100, 10)]
+    on_wall = [i for i, c in enumerate(v1.config_pool()["train"]) if _starts_on_a_wall(c)][:5]
+    results = [run_episode(v1, expert, "train", i)[0] for i in [*range(0, 100, 10), *on_wall]]
     assert not any(r["unstable"] for r in results) and all(r["is_success"] for r in results)
 
 
