@@ -178,13 +178,15 @@ def test_every_figure_draws_and_its_text_does_not_overlap(runs, tmp_path, monkey
     d = runs / "pick-bc-s0"
     rows = [json.loads(line) for line in (d / "metrics.jsonl").read_text().splitlines()]
     rows[0]["relabel"] = [{"env_steps": 0, "subgoals_mean": 1.0, "segment_mean": 49.0, "subgoals_min": 1,
-                           "subgoals_max": 1, "ended_threshold": 0.0}]
+                           "subgoals_max": 1, "ended_threshold": 0.0, "demo0_subgoals": [20, 48]}]
     (d / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    t = [i / 48 for i in range(49)]  # and demo 0's segments
+    (d / "demo0.json").write_text(json.dumps({"achieved_goal": [[x, x * x, 0.4] for x in t], "desired_goal": [1, 1, 0.4]}))
     monkeypatch.setattr(Figure, "savefig", checked)
     figures = build_report([runs], tmp_path / "rep")["figures"]
     names = {f.rsplit("/", 1)[-1] for f in figures}
     assert {"ablation_pick_pear-irl_psi.png", "aggregate_intervals.png", "performance_profiles.png",
-            "relabel_subgoals_mean_pick.png"} <= names
+            "relabel_subgoals_mean_pick.png", "demo_segments_pick_bc_s0.png"} <= names
     assert all(len(colours) == 1 for colours in seen.values()), seen
     assert seen["PEAR-IRL · one segment"] == {PALETTE["PEAR-IRL · one segment"]}
 

@@ -386,26 +386,35 @@ def _listing(items: list[str]) -> str:
 
 def findings(rows: list[dict[str, Any]]) -> str:
     """At most five measured sentences, each with its numbers, from the summary rows: which method leads where
-    (three seeds or more; fewer-seed cells above it named apart), PEAR's cuts against each other, the preset
-    PEAR against the paper (and its share of the paper's env steps), and PEAR against the best baseline."""
+    (three seeds or more; fewer-seed cells above it named apart), on the paper's current envs and apart on the
+    older versions, PEAR's cuts against each other, and the preset PEAR against the paper (with its share of
+    the paper's env steps where it is below)."""
     from pear.learn.presets import PAPER_ENV
 
     g = grid(rows)
     envs = [e for e in g["paper_envs"] if any((e, a) in g["cells"] for a in g["algos"])]
     out = []
-    leaders: dict[str, list[str]] = {}
-    higher = []
-    for env in envs:
-        present = [g["cells"][(env, a)] for a in g["algos"] if (env, a) in g["cells"]]
-        ranked = [c for c in present if not c["few"]]
-        if ranked:
-            top = max(ranked, key=lambda c: c["mean"])
-            leaders.setdefault(top["method"], []).append(f"{env} ({top['mean']:.2f})")
-            higher += [f"{c['method']} on {env} ({c['mean']:.2f} ×{c['n']})" for c in present
-                       if c["few"] and c["mean"] > top["mean"]]
-    if leaders:
-        out.append("Best mean with three seeds or more: " + "; ".join(f"{m} on {_listing(e)}" for m, e in leaders.items())
-                   + (f"; higher, with fewer seeds: {_listing(higher)}." if higher else "."))
+
+    def leads(env_list: list[str]) -> tuple[dict[str, list[str]], list[str]]:
+        """Per method the envs where it has the best mean with three seeds or more; the fewer-seed cells above."""
+        leaders: dict[str, list[str]] = {}
+        higher = []
+        for env in env_list:
+            present = [g["cells"][(env, a)] for a in g["algos"] if (env, a) in g["cells"]]
+            ranked = [c for c in present if not c["few"]]
+            if ranked:
+                top = max(ranked, key=lambda c: c["mean"])
+                leaders.setdefault(top["method"], []).append(f"{env} ({top['mean']:.2f})")
+                higher += [f"{c['method']} on {env} ({c['mean']:.2f} ×{c['n']})" for c in present
+                           if c["few"] and c["mean"] > top["mean"]]
+        return leaders, higher
+
+    for env_list, head in ((envs, "Best mean with three seeds or more"),
+                           (g["others"], "On the older versions and env variants (not in the averages)")):
+        leaders, higher = leads(env_list)
+        if leaders:
+            out.append(f"{head}: " + "; ".join(f"{m} on {_listing(e)}" for m, e in leaders.items())
+                       + (f"; higher, with fewer seeds: {_listing(higher)}." if higher else "."))
     compared = []
     for algo in PEAR_LABELS:
         cuts = [a for a in _pear_cuts(rows) if a.split("+")[0] == algo and a in g["average"]]
