@@ -1,6 +1,6 @@
 """Every committed report and the catalogue, opened in headless Chromium at 1400 px as a reader would: no
 horizontal overflow, no broken image, no table or grid of figures wider than the window (a scroll box counts by
-its content). Skipped with a reason where no Chromium is installed (Debian: ``apt-get install chromium``),
+its content), no text running out of its box. Skipped with a reason where no Chromium is installed (Debian: ``apt-get install chromium``),
 except under PEAR_REQUIRE_EXTRAS=1 (CI), where a missing browser is a failure."""
 
 from __future__ import annotations
@@ -38,15 +38,18 @@ window.addEventListener("load", () => {
     if (el.classList.contains("scroll") && el.scrollWidth > el.clientWidth + 1)
       out.wide.push(what(el) + ": content " + el.scrollWidth + " px in " + el.clientWidth);
   }
-  // and text that runs out of its box (a word too long to wrap)
+  // and text that runs out of its box (a word too long to wrap), past the window or over its neighbour
   const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
   for (let node; (node = walker.nextNode());) {
-    if (hidden(node.parentElement)) continue;
+    if (hidden(node.parentElement) || !node.textContent.trim()) continue;
+    let block = node.parentElement;
+    while (getComputedStyle(block).display.startsWith("inline") && block.parentElement) block = block.parentElement;
     const range = document.createRange();
     range.selectNodeContents(node);
-    const box = range.getBoundingClientRect();
-    if (box.right > width + 1) out.wide.push(what(node.parentElement) + ": text to " + Math.round(box.right) + " px: "
-                                             + node.textContent.slice(0, 60));
+    const text = range.getBoundingClientRect(), box = block.getBoundingClientRect();
+    if (text.right > Math.min(width, box.right) + 1)
+      out.wide.push(what(block) + ": text to " + Math.round(text.right) + " px, its box to " + Math.round(box.right)
+                    + ": " + node.textContent.trim().slice(0, 60));
   }
   const pre = document.createElement("pre");
   pre.id = "pear-probe";

@@ -30,7 +30,7 @@ tr.part td { background: #fafafa; color: #555; font-size: 12px; font-style: ital
 .figs { display: grid; grid-template-columns: repeat(2, minmax(0, 1fr)); gap: 10px 22px; align-items: start; }
 .figs.one { grid-template-columns: minmax(0, 1fr); } .figs figure.wide { grid-column: 1 / -1; }
 figure { margin: 6px 0 12px; min-width: 0; } figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
-figcaption { font-size: 12.5px; color: #444; } h3, figcaption, td { overflow-wrap: anywhere; } .ablation { min-width: 0; } .ablation table { font-size: 12.5px; }
+figcaption { font-size: 12.5px; color: #444; } h3, figcaption, td { overflow-wrap: anywhere; } th { overflow-wrap: break-word; } .ablation { min-width: 0; } .ablation table { font-size: 12.5px; }
 .muted { color: #666; } code { font-size: 12px; word-break: break-all; } details { margin: 6px 0; } .scroll { overflow-x: auto; max-width: 100%; }
 nav ul { columns: 3; font-size: 13.5px; margin: 6px 0; } .flag { color: #a33; }
 .swatch { display: inline-block; width: 10px; height: 10px; border-radius: 2px; margin-right: 5px; vertical-align: baseline; }
@@ -227,11 +227,11 @@ def _breakable(label: str) -> Markup:
 
 def layout(g: dict[str, Any]) -> str:
     """How the page shows its grid: "columns" (a method per column), "rows" (a method per row) or "ranked"
-    (one table per env, for many methods or a grid mostly empty)."""
+    (one table per env, best first: for many methods on one or two envs, or a grid mostly empty)."""
     filled = len(g["cells"]) / max(1, len(g["algos"]) * len(g["envs"]))
     if len(g["algos"]) <= MAX_GRID_COLUMNS:
         return "columns"
-    return "rows" if len(g["algos"]) <= MAX_GRID_ROWS and filled >= 0.5 else "ranked"
+    return "rows" if len(g["algos"]) <= MAX_GRID_ROWS and len(g["envs"]) > 2 and filled >= 0.5 else "ranked"
 
 
 def ranked_tables(g: dict[str, Any]) -> list[dict[str, Any]]:

@@ -184,7 +184,9 @@ def _iqm_text(r: dict[str, Any]) -> str:
 #: what a cell of the markdown tables holds, said above each of them
 CELL_NOTE = ("Final held-out test success: mean [95% bootstrap CI over seeds] ×seeds, (the paper's number; † train "
              "success); with fewer than three seeds, in italics, the range instead of a CI, never bold; bold: the "
-             "env's best mean with three seeds or more and every cell whose CI overlaps its.")
+             "env's best mean with three seeds or more and every cell whose CI overlaps its. The paper's number "
+             "stands beside every cut of PEAR: its text cuts adaptively without a cap, the authors' code, which "
+             "made its curves, caps each segment at c steps (window c (authors' code)).")
 
 
 def md_cell(c: dict[str, Any] | None, paper: bool = True) -> str:
