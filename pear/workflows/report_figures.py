@@ -61,23 +61,23 @@ def extra_colours(n: int) -> list[str]:
     return [to_hex(hsv_to_rgb(((0.11 + 0.618034 * k) % 1.0, 0.75, 0.85 if k % 2 else 0.6))) for k in range(n)]
 
 
-def _distance(a: str, b: str) -> float:
+def page_colours(names: Sequence[str]) -> dict[str, str]:
+    """The colour of every method name of one page: PALETTE's where it has one; each other name, in the order
+    given, the candidate of :func:`extra_colours` farthest from every colour already on the page and from the
+    reference grey, so none is taken twice and near twins come last; every figure of the page takes these."""
     from matplotlib.colors import to_rgb
 
-    return float(np.linalg.norm(np.subtract(to_rgb(a), to_rgb(b))))
-
-
-def page_colours(names: Sequence[str]) -> dict[str, str]:
-    """The colour of every method name of one page: PALETTE's where it has one, the others in the order
-    given from :func:`extra_colours`, each far from every colour already on the page where the page leaves
-    room (else the next one), none twice and none the reference grey; every figure of the page takes these."""
     out = {n: PALETTE[n] for n in names if n in PALETTE}
     pool = [c for c in extra_colours(4 * len(names) + 16) if c not in PALETTE.values()]
+    rgb = np.array([to_rgb(c) for c in pool])
+    taken = np.array([to_rgb(c) for c in [*out.values(), REFERENCE_GREY]])
+    free = np.ones(len(pool), dtype=bool)
     for n in dict.fromkeys(names):
         if n not in out:
-            taken = [*out.values(), REFERENCE_GREY]
-            free = [c for c in pool if c not in taken]
-            out[n] = next((c for c in free if min(_distance(c, t) for t in taken) >= 0.3), free[0])
+            gap = np.linalg.norm(rgb[:, None, :] - taken[None, :, :], axis=2).min(axis=1)
+            k = int(np.argmax(np.where(free, gap, -1.0)))
+            out[n], free[k] = pool[k], False
+            taken = np.vstack([taken, rgb[k]])
     return out
 
 
