@@ -15,7 +15,7 @@ ends against a wall (footprint within 5 mm of one) and whether the straight line
 crosses a wall. ``--stochastic high`` / ``low`` lets that level act with its sampled (online) actor, the
 other one staying deterministic: whether noise alone gets the pair out of such deadlocks. Usage:
 
-    python diagnostics/maze_diag.py runs/pear-bc-maze-s0 --episodes 20 [--high planner --reach 0.3] [--low planner]
+    python diagnostics/maze_diag.py runs/pear-bc-maze-v0-s0 --episodes 20 [--high planner --reach 0.3] [--low planner]
                               [--stochastic high|low]
 """
 

@@ -9,13 +9,15 @@ shopt -s nullglob
 # steps of the authors' code (paper-table's runs) and adaptive relabeling (relabel-modes' adaptive runs); the
 # reports name each from its runs' config
 cpu_pear="results/paper-table $(echo results/relabel-modes/pear-{irl,bc}-*-single-s* results/relabel-modes/pear-{irl,bc}-*-adaptive-s*)"
+# the rope with start and goal drawn apart (rope-v2): its PEAR runs beside the others', its baselines beside theirs
+rope2_pear="$(echo results/rope-v2/pear-{irl,bc}-rope-s*)"
 declare -A RUNS=(
-  [paper-table]="$cpu_pear"
-  [baselines]="$cpu_pear results/baselines"
-  [ablations]="$(echo results/paper-table/pear-{irl,bc}-{maze,pick}-s* results/baselines/{rpl,hac,bc,flat}-{maze,pick}-s*) results/ablations"
+  [paper-table]="$cpu_pear $rope2_pear"
+  [baselines]="$cpu_pear $(echo results/rope-v2/*-rope-s*) results/baselines"
+  [ablations]="$(echo results/paper-table/pear-{irl,bc}-{maze-v0,pick}-s* results/baselines/{rpl,hac,bc,flat}-{maze-v0,pick}-s*) results/ablations"
   [paper-preset]="$(echo results/paper-table/pear-{irl,bc}-pick-s*) results/paper-preset results/preset-pairs"
   [diagnostics]="results/diagnostics/cpu-preset results/diagnostics/maze results/diagnostics/pick"
-  [relabel-modes]="$(echo results/paper-table/pear-{irl,bc}-{maze,pick,bin,hollow,rope,kitchen}-s*) results/relabel-modes"
+  [relabel-modes]="$(echo results/paper-table/pear-{irl,bc}-{maze-v0,pick,bin,hollow,rope-v1,kitchen}-s*) results/relabel-modes"
 )
 names=("$@")
 [ ${#names[@]} -gt 0 ] || names=(paper-table baselines ablations paper-preset diagnostics relabel-modes)
