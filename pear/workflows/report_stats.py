@@ -423,11 +423,11 @@ def findings(rows: list[dict[str, Any]]) -> str:
         common = [e for e in envs if all((e, a) in g["cells"] for a in cuts)]
         if len(cuts) >= 2 and common:
             cut = lambda a: g["names"][a].split(" · ", 1)[1]  # noqa: E731
-            compared.append(f"{g['names'][algo].split(' · ')[0]} "
+            compared.append(f"{g['names'][algo].split(' · ')[0]} on {_listing(common)}, "
                             + ", ".join(f"{np.mean([g['cells'][(e, a)]['mean'] for e in common]):.2f} with {cut(a)}"
-                                        for a in cuts) + f" (over {_listing(common)})")
+                                        for a in cuts))
     if compared:
-        out.append("Mean over envs by cut of the demos: " + "; ".join(compared) + ".")
+        out.append("By cut of the demos, the mean over the envs where every cut ran: " + "; ".join(compared) + ".")
     for algo in [a for a in PEAR_LABELS if a in g["algos"]]:
         cells = [g["cells"][(e, algo)] for e in envs if (e, algo) in g["cells"] and g["cells"][(e, algo)]["paper"] is not None]
         share = lambda c: f"{100 * c['env_steps'] / PAPER_ENV[c['env']]['steps']:.0f}%"  # noqa: E731
