@@ -214,4 +214,5 @@ def test_the_catalogue_links_every_report_with_a_line(runs, tmp_path, capsys):
     html = (tmp_path / "reports" / "index.html").read_text()
     assert 'href="first/index.html"' in html and 'href="second/index.html"' in html
     # only three-seed cells can be best: on pick pear-irl (0.50 ×3) beats pear-bc (0.60 ×2); the maze has none
-    assert "best mean test success with 3 seeds or more: pick PEAR-IRL · one segment 0.50" in html
+    assert '<span class="env">pick</span> PEAR-IRL · one segment 0.50<br>' in html
+    assert '<span class="env">maze</span>' not in html

@@ -309,20 +309,23 @@ _CATALOGUE = """<!doctype html>
 body { font: 15px/1.45 system-ui, sans-serif; margin: 0 auto; max-width: 1400px; padding: 0 18px 40px; color: #222; }
 table { border-collapse: collapse; font-size: 14px; } th, td { padding: 4px 10px; border-bottom: 1px solid #eee; text-align: left; vertical-align: top; }
 th { background: #f6f6f6; } .muted { color: #777; } td:first-child { white-space: nowrap; }
+td.n { text-align: right; } .env { display: inline-block; min-width: 7em; color: #555; }
 </style></head><body>
 <h1>PEAR reports</h1>
 <p class="muted">Each report is one page over run folders: the env &times; method grid of final held-out success,
 curves over training, aggregates and where every run came from. Built {{ built }}.</p>
-<table><tr><th>report</th><th>runs</th><th>summary</th></tr>
-{% for r in reports %}<tr><td><a href="{{ r.href }}">{{ r.name }}</a></td><td>{{ r.runs }}</td><td>{{ r.line }}</td></tr>
-{% endfor %}</table></body></html>
+<table><tr><th>report</th><th>runs</th><th>envs</th><th>methods</th><th>best mean test success per env, among methods with {{ min_seeds }} seeds or more</th></tr>
+{% for r in reports %}<tr><td><a href="{{ r.href }}">{{ r.name }}</a></td><td class="n">{{ r.runs }}</td><td class="n">{{ r.envs }}</td><td class="n">{{ r.methods }}</td>
+<td>{% for b in r.best %}<span class="env">{{ b.env }}</span> {{ b.method }} {{ "%.2f"|format(b.mean) }}<br>{% else %}none{% endfor %}</td></tr>
+{% endfor %}</table>
+<p class="muted">A method with fewer seeds is never named best here, however high its mean: its page shows it, in grey.</p></body></html>
 """
 
 
 def write_catalogue(folder: Path) -> Path:
     """``folder/index.html``: a link to every report in ``folder`` (a subfolder with index.html and
-    summary.json) with a one-line summary: its runs, envs and methods, and per env the best mean test success
-    among methods with three seeds or more (a one-seed winner is no winner)."""
+    summary.json) with its runs, envs and methods, and per env the best mean test success among methods with
+    three seeds or more (a one-seed winner is no winner)."""
     import datetime as dt
     import json
 
@@ -332,15 +335,14 @@ def write_catalogue(folder: Path) -> Path:
     for sub in sorted(p for p in folder.iterdir() if (p / "index.html").is_file() and (p / "summary.json").is_file()):
         rows = json.loads((sub / "summary.json").read_text()).get("rows", [])
         envs = sorted({r["env"] for r in rows}, key=paper_order)
-        best = {e: max(ranked, key=lambda r: r["mean"]) for e in envs
-                if (ranked := [r for r in rows if r["env"] == e and r["n"] >= MIN_SEEDS_CI])}
-        line = (f"{len(envs)} env(s), {len({r['algo'] for r in rows})} method(s); best mean test success with "
-                f"{MIN_SEEDS_CI} seeds or more: "
-                + (", ".join(f"{e} {b.get('method', b['algo'])} {b['mean']:.2f}" for e, b in best.items()) or "none"))
-        reports.append({"name": sub.name, "href": f"{sub.name}/index.html", "line": line,
+        best = [{"env": e, "method": b.get("method", b["algo"]), "mean": b["mean"]} for e in envs
+                if (ranked := [r for r in rows if r["env"] == e and r["n"] >= MIN_SEEDS_CI])
+                for b in [max(ranked, key=lambda r: r["mean"])]]
+        reports.append({"name": sub.name, "href": f"{sub.name}/index.html", "best": best, "envs": len(envs),
+                        "methods": len({r["algo"] for r in rows}),
                         "runs": sum(r["n"] + len(r.get("repeats", [])) for r in rows)})
     env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
     path = folder / "index.html"
     path.write_text(env.from_string(_CATALOGUE).render(
-        reports=reports, built=dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")))
+        reports=reports, min_seeds=MIN_SEEDS_CI, built=dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")))
     return path
