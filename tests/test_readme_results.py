@@ -53,8 +53,10 @@ def recomputed() -> dict[Path, str]:
     out = {}
     folders = {file.parent for readme in READMES for _, file, _ in blocks(readme) if file.name in OPENING}
     for folder in folders:
-        listed = json.loads((folder / "summary.json").read_text())["runs"]
-        rows = report_stats.summary(find_runs([(folder / p).resolve() for p in listed]))
+        listed = [(folder / p).resolve() for p in json.loads((folder / "summary.json").read_text())["runs"]]
+        gone = [str(p) for p in listed if not p.is_dir()]
+        assert not gone, f"{folder} lists run folders that are gone (run bash scripts/reports.sh): {gone[:3]}"
+        rows = report_stats.summary(find_runs(listed))
         made = {"findings.md": report_stats.findings, "table_headline.md": report_stats.table_headline,
                 "table_cuts.md": report_stats.table_cuts}
         out.update({folder / name: make(rows) for name, make in made.items()})
