@@ -127,7 +127,7 @@ final test success, seeds and the difference &Delta; of the mean from the base's
 here among the ablation's rows).</p>
 <div class="figs">{% for a in ablations %}<div class="ablation"><h3>{{ a.env }} &middot; {{ a.base_method }}: {{ a.factor }}</h3>
 <table><tr><th>{{ a.factor }}</th><th>method</th><th>test success</th><th>&Delta; from base</th></tr>
-{% for r in a.rows %}<tr class="{{ 'few' if r.few }}"><td>{{ r.value }}{% if r.base %} (base){% endif %}</td><td>{{ swatch(r.method) }}{{ r.method }}</td><td class="n">{{ value(r) }}</td><td class="n">{{ "–" if r.delta is none else "%+.2f"|format(r.delta) }}</td></tr>
+{% for r in a.rows %}<tr class="{{ 'few' if r.few }}"><td>{{ r.value }}{% if r.base and r.value != "base" %} (base){% endif %}</td><td>{{ swatch(r.method) }}{{ r.method }}</td><td class="n">{{ value(r) }}</td><td class="n">{{ "–" if r.delta is none else "%+.2f"|format(r.delta) }}</td></tr>
 {% endfor %}</table>
 <figure><a href="{{ a.src }}"><img src="{{ a.src }}" alt="{{ a.name }}"></a><figcaption>{{ a.caption }}</figcaption></figure></div>
 {% endfor %}</div>{% endif %}

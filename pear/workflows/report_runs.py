@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
@@ -307,11 +308,13 @@ def paper_envs() -> list[str]:
 
 
 def value_key(value: str) -> tuple[int, float, str]:
-    """Sort key of a field's value: numbers in numeric order (-14 < -10 < -5; 1000 < 5000 < 20000), then text."""
+    """Sort key of a field's value: numbers in numeric order (-14 < -10 < -5; 1000 < 5000 < 20000), then text,
+    by the first number in it ("fixed window of 3" < "... of 10" < "... of c")."""
     try:
         return (0, float(value), "")
     except ValueError:
-        return (1, 0.0, value)
+        number = re.search(r"-?\d+(?:\.\d+)?", value)
+        return (1, float(number[0]) if number else math.inf, value)
 
 
 def paper_order(name: str) -> tuple[int, str, tuple]:
