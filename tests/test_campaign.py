@@ -65,7 +65,7 @@ def test_the_paper_table_suite_is_three_seeds_of_both_pear_variants_on_every_env
     entries = suite_entries(load_suite(ROOT / "suites" / "paper-table.toml"))
     assert len(entries) == 48 and [e["name"] for e in entries[:2]] == ["pear-irl-kitchen-s0", "pear-bc-kitchen-s0"]
     assert {e["demos"] for e in entries if e["env"] == "kitchen"} == {"kitchen"}
-    assert {e["env"] for e in entries} == {"maze", "pick", "bin", "hollow", "rope", "kitchen", "rope-v0", "kitchen-v0"}
+    assert {e["env"] for e in entries} == {"maze-v0", "pick", "bin", "hollow", "rope-v1", "kitchen", "rope-v0", "kitchen-v0"}
 
 
 def test_a_typo_in_a_job_is_caught():

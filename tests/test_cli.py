@@ -72,7 +72,8 @@ def test_console_script_exit_code_without_traceback():
 
 
 def test_bench_env_reports_ratio_against_raw_physics(capsys):
-    assert run(["bench", "env", "--env", "maze", "--steps", "60", "--repeats", "1", "--json"]) == 0
+    # the median of three: one short timing on a busy machine can be off by a factor of two
+    assert run(["bench", "env", "--env", "maze", "--steps", "100", "--repeats", "3", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["n_substeps"] == 20 and d["bound_env_steps_per_s"] == pytest.approx(d["mj_steps_per_s"] / 20)
     assert 0.2 < d["ratio_to_bound"] < 1.5
