@@ -165,16 +165,20 @@ def test_anchored_goals_are_reachable_and_not_trivial(anchored: AnchoredRopeEnv)
     assert np.median(dists) > 2 * anchored.delta
 
 
-def test_poker_solves_the_anchored_rope_and_holds_it(anchored: AnchoredRopeEnv) -> None:
-    """Judged as collection judges a demo: success at the end of the whole episode."""
+def _poker_wins(env: RopeEnv) -> int:
+    """Judged as collection judges a demo: success at the end of the whole episode, on SAMPLE's configurations."""
     expert, wins = RopePoker(), 0
     for i in SAMPLE:
-        obs, _ = anchored.reset(options={"split": "train", "index": i})
-        expert.reset(anchored, obs)
-        for _ in range(anchored.horizon):
-            obs, _, _, _, info = anchored.step(expert.act(obs))
+        obs, _ = env.reset(options={"split": "train", "index": i})
+        expert.reset(env, obs)
+        for _ in range(env.horizon):
+            obs, _, _, _, info = env.step(expert.act(obs))
         wins += int(info["is_success"])
-    assert wins >= 0.95 * len(SAMPLE)
+    return wins
+
+
+def test_poker_solves_the_anchored_rope_and_holds_it(anchored: AnchoredRopeEnv) -> None:
+    assert _poker_wins(anchored) >= 0.95 * len(SAMPLE)
 
 
 # ------------------------------------------------- rope-v2: start and goal drawn apart (pear/Rope-v2)
@@ -232,11 +236,4 @@ def test_pokes_are_weak_and_depend_on_the_rope(apart: DrawnApartRopeEnv, anchore
 
 def test_poker_on_the_drawn_apart_rope(apart: DrawnApartRopeEnv) -> None:
     """The expert's measured success within the 25 pokes (0.97 of the 100 train configurations; these 12: 11)."""
-    expert, wins = RopePoker(), 0
-    for i in SAMPLE:
-        obs, _ = apart.reset(options={"split": "train", "index": i})
-        expert.reset(apart, obs)
-        for _ in range(apart.horizon):
-            obs, _, _, _, info = apart.step(expert.act(obs))
-        wins += int(info["is_success"])
-    assert wins >= 11
+    assert _poker_wins(apart) >= 11
