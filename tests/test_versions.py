@@ -53,28 +53,6 @@ def test_both_mazes_are_one_task_with_the_papers_values():
         resolve("raps", name)  # the maze has primitives in both versions
 
 
-def test_a_demo_file_of_the_other_version_is_refused_in_one_line(tmp_path, capsys):
-    demos = tmp_path / "k0.h5"
-    assert cli(["collect", "--env", "kitchen-v0", "--episodes", "1", "--out", str(demos)]) == 0
-    capsys.readouterr()
-    assert cli(["train", "--algo", "pear-bc", "--env", "kitchen", "--demos", str(demos), "--out",
-                str(tmp_path / "run")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "pear/Kitchen-v0" in err[0] and "pear/Kitchen-v1" in err[0] and "kitchen-v0" in err[0]
-    assert not (tmp_path / "run" / "checkpoint.pt").exists()
-
-
-def test_a_maze_demo_file_of_the_other_version_is_refused_in_one_line(tmp_path, capsys):
-    demos = tmp_path / "m0.h5"
-    assert cli(["collect", "--env", "maze-v0", "--episodes", "1", "--out", str(demos)]) == 0
-    capsys.readouterr()
-    assert cli(["train", "--algo", "pear-bc", "--env", "maze", "--demos", str(demos), "--out",
-                str(tmp_path / "run")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "pear/Maze-v0" in err[0] and "pear/Maze-v1" in err[0] and "maze-v0" in err[0]
-    assert not (tmp_path / "run" / "checkpoint.pt").exists()
-
-
 def test_run_folders_without_an_env_id_are_of_the_former_version(tmp_path):
     old = RESULTS / "paper-table" / "pear-irl-rope-v0-s0"
     run = tmp_path / "old"
@@ -114,12 +92,15 @@ def test_hierarchy_on_the_anchored_rope_proposes_bends_and_leaves_a_reached_subg
         Trainer(resolve("hier", "pick", "cpu", {**SMALL, "noop_within": 0.1}), tmp_path / "d")
 
 
-def test_a_rope_demo_file_of_the_anchored_version_is_refused_by_the_drawn_apart_one(tmp_path, capsys):
-    demos = tmp_path / "r1.h5"
-    assert cli(["collect", "--env", "rope-v1", "--episodes", "1", "--out", str(demos)]) == 0
+@pytest.mark.parametrize("old, new, old_id, new_id", [("kitchen-v0", "kitchen", "pear/Kitchen-v0", "pear/Kitchen-v1"),
+                                                    ("maze-v0", "maze", "pear/Maze-v0", "pear/Maze-v1"),
+                                                    ("rope-v1", "rope", "pear/Rope-v1", "pear/Rope-v2")])
+def test_a_demo_file_of_another_version_is_refused_in_one_line(old, new, old_id, new_id, tmp_path, capsys):
+    demos = tmp_path / "old.h5"
+    assert cli(["collect", "--env", old, "--episodes", "1", "--out", str(demos)]) == 0
     capsys.readouterr()
-    assert cli(["train", "--algo", "pear-bc", "--env", "rope", "--demos", str(demos), "--out",
+    assert cli(["train", "--algo", "pear-bc", "--env", new, "--demos", str(demos), "--out",
                 str(tmp_path / "run")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "pear/Rope-v1" in err[0] and "pear/Rope-v2" in err[0] and "--env rope-v1" in err[0]
+    assert len(err) == 1 and old_id in err[0] and new_id in err[0] and f"--env {old}" in err[0]
     assert not (tmp_path / "run" / "checkpoint.pt").exists()
