@@ -48,7 +48,8 @@ def test_both_mazes_are_one_task_with_the_papers_values():
         paper, cpu = resolve("pear-irl", name, "paper"), resolve("pear-irl", name, "cpu")
         assert (paper.steps, paper.imitation.psi, paper.relabel.repopulate_every, paper.relabel.q_thresh) == (
             473_000, 0.001, 11_000, 10.0)
-        assert (cpu.steps, cpu.eval.every, cpu.relabel.q_thresh) == (150_000, 15_000, -13.0)
+        assert (cpu.steps, cpu.eval.every, cpu.relabel.q_thresh) == ({"maze": 473_000, "maze-v0": 150_000}[name],
+                                                                      15_000, -13.0)
         assert type(make_expert(name)).__name__ == "RRTExpert"
         resolve("raps", name)  # the maze has primitives in both versions
 

@@ -45,8 +45,9 @@ PRESETS: dict[str, dict[str, Any]] = {
 #: steps and psi)
 CPU_ENV: dict[str, dict[str, Any]] = {
     "pick": {"steps": 50_000, "eval_every": 5_000},
-    # the authors' maze takes the appendix maze's values but its symmetry augmentation (its layouts have none)
-    "maze": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10, "psi": 0.01,
+    # the authors' maze takes the appendix maze's values but its symmetry augmentation (its layouts have none),
+    # at the paper's 473k env steps (about 30 minutes a run with a core to itself: results/README.md)
+    "maze": {"steps": 473_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10, "psi": 0.01,
              "relabel_normalize": False, "q_thresh": -13.0, "rl_scale": 0.1, "bf16": False},
     "bin": {"steps": 100_000, "eval_every": 10_000},
     "hollow": {"steps": 100_000, "eval_every": 10_000},

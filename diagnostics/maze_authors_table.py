@@ -1,0 +1,142 @@
+"""The authors' maze (pear/Maze-v1) at the paper's 473k env steps, as results/README.md shows it: one row per
+method with both protocols, its own curve at 150k and 300k, the paper's number and the authors' curve; the
+low level's full-episode copy on and off; the level swap. Written from the run folders and the diagnostics'
+JSONs, never typed in. Usage:
+
+    python diagnostics/maze_authors_table.py [--runs results/maze-authors]
+        [--diagnostics results/diagnostics/maze-authors] [--out results/diagnostics/maze-authors/table.md]
+
+Held-out: the final evaluation on 100 test layouts, which no training episode saw. Train: the authors'
+protocol, the deterministic actor on the 100 train layouts after training (``train100_RUN.json`` from
+``bash diagnostics/authors_protocol.sh``). At 150k and 300k: the run's own evaluation grid there (30 test
+and 10 train layouts).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from pear.learn.run_folder import CONFIG, atomic_write_text, read_json
+from pear.workflows.report_runs import Run, load_run, paper_order, paper_success
+
+#: the authors' maze curve (Utsavz/CRISP ``figs/maze_reset_success_rate.png``, the follow-up method's labels),
+#: read by eye (about ±0.03) at 150k and at its end, 473k env steps: median over seeds of a running mean of 5
+#: deterministic episodes per epoch on training layouts
+AUTHORS_CURVE: dict[str, tuple[float, float]] = {
+    "pear-irl": (0.45, 0.80), "pear-bc": (0.43, 0.57), "raps": (0.70, 0.87), "hac": (0.18, 0.69),
+    "rpl": (0.20, 0.51), "flat": (0.0, 0.0), "bc": (0.0, 0.0), "hier": (0.0, 0.0), "hier-neg": (0.0, 0.0),
+    "dac": (0.0, 0.0)}
+
+PAPER_STEPS = 473_000
+
+
+def cell(values: list[float]) -> str:
+    """mean (min–max) ×n; one run: its value ×1; none: –."""
+    if not values:
+        return "–"
+    if len(values) == 1:
+        return f"{values[0]:.2f} ×1"
+    return f"{np.mean(values):.2f} ({min(values):.2f}–{max(values):.2f}) ×{len(values)}"
+
+
+def at(run: Run, steps: int, key: str) -> float | None:
+    """The run's ``key`` at the first evaluation at or after ``steps`` env steps (None where it has none)."""
+    rows = [r for r in run.rows if r["env_steps"] >= steps and r.get(key) is not None]
+    return float(rows[0][key]) if rows else None
+
+
+def train100(diag: Path, run: Run) -> float | None:
+    path = diag / f"train100_{run.path.name}.json"
+    return float(json.loads(path.read_text())["success"]) if path.exists() else None
+
+
+def values(runs: list[Run], get) -> list[float]:
+    return [v for v in (get(r) for r in runs) if v is not None]
+
+
+def main_table(runs: list[Run], diag: Path) -> str:
+    """Each method at 473k (runs that reached it), both protocols, and its own curve at 150k and 300k."""
+    groups: dict[str, list[Run]] = {}
+    for r in runs:
+        if r.rows[-1]["env_steps"] >= PAPER_STEPS and r.rows[-1].get("final"):
+            groups.setdefault(r.algo, []).append(r)
+    lines = ["| method | held-out test, 100 layouts | train, 100 layouts (the authors' protocol) | ours at 150k: "
+             "held-out 30 / train 10 | ours at 300k: held-out 30 / train 10 | paper | the authors' curve at 150k "
+             "/ 473k |", "|---|---|---|---|---|---|---|"]
+    for label in sorted(groups, key=paper_order):
+        g = sorted(groups[label], key=lambda r: r.seed)
+        base = label.split("+")[0]
+        early = [f"{cell(values(g, lambda r: at(r, s, 'test_success')))} / "
+                 f"{cell(values(g, lambda r: at(r, s, 'train_success')))}" for s in (150_000, 300_000)]
+        paper = paper_success(g[0].env, label)
+        curve = AUTHORS_CURVE.get(base) if label.split("+")[1:] in ([], ["preset=paper"]) else None
+        lines.append(f"| {g[0].method} | {cell([r.final() for r in g])} | {cell(values(g, lambda r: train100(diag, r)))} "
+                     f"| {early[0]} | {early[1]} | {'–' if paper is None else f'{paper:.2f}'} | "
+                     f"{'–' if curve is None else f'≈{curve[0]:.2f} / ≈{curve[1]:.2f}'} |")
+    return "\n".join(lines) + "\n"
+
+
+def switch_table(runs: list[Run]) -> str:
+    """PEAR-IRL with the low level's full-episode copy (its 150k runs) against without (the 473k runs' first
+    150k, the same config but for the loop's end), seed by seed: success at 150k and the mean of the grid up
+    to it, both from 30 held-out layouts an evaluation (the 150k runs' last point has 100)."""
+    def flag(r: Run) -> bool:
+        return bool(read_json(r.path / CONFIG).get("replay", {}).get("low_full_episode", False))
+
+    arms = {"on (the authors' code)": [r for r in runs if r.algo.startswith("pear-irl") and flag(r)],
+            "off (segments and subgoal rows only)": [r for r in runs if r.algo.split("+")[0] == "pear-irl"
+                                                     and not flag(r) and r.rows[-1]["env_steps"] >= PAPER_STEPS]}
+    lines = ["| low level's full-episode copy | held-out at 150k | mean held-out over the grid to 150k | train at 150k "
+             "(10) | seeds |", "|---|---|---|---|---|"]
+    for name, g in arms.items():
+        g = sorted(g, key=lambda r: r.seed)
+        grid = [float(np.mean([row["test_success"] for row in r.rows if row["env_steps"] <= 150_100])) for r in g]
+        lines.append(f"| {name} | {cell(values(g, lambda r: at(r, 150_000, 'test_success')))} | {cell(grid)} | "
+                     f"{cell(values(g, lambda r: at(r, 150_000, 'train_success')))} | "
+                     f"{', '.join(str(r.seed) for r in g) or '–'} |")
+    return "\n".join(lines) + "\n"
+
+
+def swap_table(diag: Path) -> str:
+    """The level swap's modes per run (success, and in brackets the share of subgoals the low level reached)."""
+    modes = ("agent", "expert-subgoals", "goal-subgoals", "expert")
+    lines = [f"| run | {' | '.join(modes)} |", "|---" * (len(modes) + 1) + "|"]
+    for path in sorted(diag.glob("level_swap_*.json")):
+        run = path.stem.removeprefix("level_swap_")
+        results = {}
+        for p in (path, diag / f"goal_subgoals_{run}.json"):
+            if p.exists():
+                results.update({r["mode"]: r for r in json.loads(p.read_text())["results"]})
+
+        def show(m: str) -> str:
+            r = results.get(m)
+            if r is None:
+                return "–"
+            reached = r.get("subgoal_reached")
+            return f"{r['success']:.2f}" + ("" if reached is None else f" ({reached:.2f})")
+        lines.append(f"| {run} | {' | '.join(show(m) for m in modes)} |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", type=Path, default=Path("results/maze-authors"), help="the gathered run folders")
+    parser.add_argument("--diagnostics", type=Path, default=Path("results/diagnostics/maze-authors"),
+                        help="train100_RUN.json, level_swap_RUN.json and goal_subgoals_RUN.json")
+    parser.add_argument("--out", type=Path, default=None, help="write the tables here (default: print them)")
+    args = parser.parse_args()
+    runs = [load_run(p.parent) for p in sorted(args.runs.glob(f"*/{CONFIG}"))]
+    text = (main_table(runs, args.diagnostics) + "\nThe low level's full-episode copy, PEAR-IRL at 150k:\n\n"
+            + switch_table(runs) + "\nLevel swap, 30 held-out layouts at 473k:\n\n" + swap_table(args.diagnostics))
+    if args.out is None:
+        print(text, end="")
+    else:
+        atomic_write_text(args.out, text)
+
+
+if __name__ == "__main__":
+    main()
