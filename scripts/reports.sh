@@ -11,9 +11,11 @@ shopt -s nullglob
 cpu_pear="results/paper-table $(echo results/relabel-modes/pear-{irl,bc}-*-single-s* results/relabel-modes/pear-{irl,bc}-*-adaptive-s*)"
 # the rope with start and goal drawn apart (rope-v2): its PEAR runs beside the others', its baselines beside theirs
 rope2_pear="$(echo results/rope-v2/pear-{irl,bc}-rope-s*)"
+# the authors' maze (maze-v1) at the paper's 473k env steps likewise (its 150k switch runs have their own table)
+maze1_pear="$(echo results/maze-authors/pear-{irl,bc}-maze-473k-s*)"
 declare -A RUNS=(
-  [paper-table]="$cpu_pear $rope2_pear"
-  [baselines]="$cpu_pear $(echo results/rope-v2/*-rope-s*) results/baselines"
+  [paper-table]="$cpu_pear $rope2_pear $maze1_pear"
+  [baselines]="$cpu_pear $(echo results/rope-v2/*-rope-s* results/maze-authors/*-maze-473k-s*) results/baselines"
   [ablations]="$(echo results/paper-table/pear-{irl,bc}-{maze-v0,pick}-s* results/baselines/{rpl,hac,bc,flat}-{maze-v0,pick}-s*) results/ablations"
   [paper-preset]="$(echo results/paper-table/pear-{irl,bc}-pick-s*) results/paper-preset results/preset-pairs"
   [diagnostics]="results/diagnostics/cpu-preset results/diagnostics/maze results/diagnostics/pick"
@@ -29,6 +31,11 @@ for name in "${names[@]}"; do
   $PEAR report ${RUNS[$name]} --out "results/reports/$name" --catalogue --json > /dev/null
   echo "results/reports/$name"
 done
+# the authors' maze's own table (both protocols, its curves at 150k and 300k, the full-episode switch, the level swap)
+if [ -d results/maze-authors ]; then
+  mkdir -p results/diagnostics/maze-authors
+  .venv/bin/python diagnostics/maze_authors_table.py --out results/diagnostics/maze-authors/table.md
+fi
 # the findings and tables README.md and results/README.md embed (between <!-- NAME: FILE --> and
 # <!-- /NAME -->) follow their files
 .venv/bin/python - <<'PY'

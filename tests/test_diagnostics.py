@@ -4,6 +4,8 @@ the other alone; the critic's reach profile inverts the relabeler's threshold.""
 from __future__ import annotations
 
 import importlib.util
+import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -73,3 +75,39 @@ def test_reach_profile_counts_every_start_state_and_matches_the_relabelers_score
     share = out["next_state_out_of_reach"]
     assert share["share"] == round(float(np.mean(k_hat > 5)), 3)
     assert sum(share["per_tenth_of_demo"]) == int(np.sum(k_hat > 5))
+
+
+def test_the_authors_maze_table_reads_both_protocols_and_the_curves_from_the_run_folders(run, tmp_path):
+    """diagnostics/maze_authors_table.py: a row per method over the runs that reached 473k (final held-out, the
+    train100 JSONs, the grid at 150k and 300k), the switch's arms (the 150k runs with the full-episode copy,
+    the 473k runs' first 150k without), nothing from a run that stopped short."""
+    _, folder = run
+    table = _diagnostic("maze_authors_table")
+    runs_dir, diag = tmp_path / "runs", tmp_path / "diag"
+    diag.mkdir()
+
+    def make(name: str, seed: int, rows: list[dict], full_episode: bool = False, train: float | None = None) -> None:
+        d = runs_dir / name
+        shutil.copytree(folder, d)
+        cfg = json.loads((d / "config.json").read_text())
+        cfg["seed"], cfg["replay"]["low_full_episode"] = seed, full_episode
+        (d / "config.json").write_text(json.dumps(cfg))
+        (d / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+        if train is not None:
+            (diag / f"train100_{name}.json").write_text(json.dumps({"success": train}))
+
+    for seed, (early, final, train) in enumerate([(0.2, 0.6, 0.7), (0.4, 0.8, 0.9)]):
+        make(f"long-s{seed}", seed, [{"env_steps": 0, "test_success": 0.0, "train_success": 0.0},
+                                     {"env_steps": 150_075, "test_success": early, "train_success": 0.5},
+                                     {"env_steps": 300_000, "test_success": 0.5, "train_success": 0.6},
+                                     {"env_steps": 473_000, "test_success": final, "final": True}], train=train)
+    make("short-s0", 0, [{"env_steps": 0, "test_success": 0.0}, {"env_steps": 150_000, "test_success": 0.9,
+                                                                  "train_success": 1.0, "final": True}], True)
+    runs = [table.load_run(p) for p in sorted(runs_dir.iterdir())]
+    main = table.main_table(runs, diag).splitlines()
+    assert len(main) == 3 and main[2].split(" | ")[1:5] == [
+        "0.70 (0.60–0.80) ×2", "0.80 (0.70–0.90) ×2", "0.30 (0.20–0.40) ×2 / 0.50 (0.50–0.50) ×2",
+        "0.50 (0.50–0.50) ×2 / 0.60 (0.60–0.60) ×2"]
+    on, off = table.switch_table(runs).splitlines()[2:]
+    assert on.split(" | ")[1:] == ["0.90 ×1", "0.45 ×1", "1.00 ×1", "0 |"]
+    assert off.split(" | ")[1:] == ["0.30 (0.20–0.40) ×2", "0.15 (0.10–0.20) ×2", "0.50 (0.50–0.50) ×2", "0, 1 |"]
