@@ -188,7 +188,8 @@ TEXT = st.text(st.characters(blacklist_categories=("Cs",), blacklist_characters=
 VALUE = st.one_of(NUMBERS, TEXT, st.sampled_from(["1,2", "0,0", "-1,4", "16", "16,16", "{}", "[1]", "none"]))
 #: config fields whose large values are valid but slow: fuzzed below their cost only
 COSTLY = {"steps", "hidden", "batch_size", "buffer_size", "updates_per_episode", "eval_episodes",
-          "eval_train_episodes", "final_eval_episodes", "n_demos", "her_k", "eval_every", "repopulate_every",
+          "eval_train_episodes", "final_eval_episodes", "final_eval_train_episodes", "n_demos", "her_k", "eval_every",
+          "repopulate_every",
           "levels", "c", "demo_tail", "window", "relabel_window", "threads"}
 CHEAP = st.sampled_from(["-100", "-1", "0", "1", "2", "3", "1.5", "nan", "inf", "-inf", "", "x", "[]", "null",
                          "none", "0,0", "-1,4", "2,2"])

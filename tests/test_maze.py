@@ -506,7 +506,7 @@ def test_the_low_level_gets_each_whole_episode_under_its_final_goal_when_asked(v
     from pear.learn.trainer import Trainer
 
     over = {"steps": 1, "eval_every": 10, "eval_episodes": 1, "eval_train_episodes": 1, "final_eval_episodes": 1,
-            "hidden": (8,), "batch_size": 8, "updates_per_episode": 1, "demos": str(v1_demos),
+            "final_eval_train_episodes": 1, "hidden": (8,), "batch_size": 8, "updates_per_episode": 1, "demos": str(v1_demos),
             "low_full_episode": on, "eval_async": False, "snapshots": False}
     trainer = Trainer(resolve("pear-bc", "maze", "cpu", over), tmp_path / "run")
     trainer.run()

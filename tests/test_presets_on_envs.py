@@ -20,7 +20,7 @@ from pear.workflows.collect import collect
 
 ENVS = list(pear.envs.REGISTRY)
 SMOKE = {"steps": 100, "eval_every": 10**9, "eval_episodes": 1, "eval_train_episodes": 1, "final_eval_episodes": 1,
-         "hidden": (16, 16), "batch_size": 16, "updates_per_episode": 2, "n_demos": 3, "buffer_size": 5000,
+         "final_eval_train_episodes": 1, "hidden": (16, 16), "batch_size": 16, "updates_per_episode": 2, "n_demos": 3, "buffer_size": 5000,
          "repopulate_every": 100, "snapshots": False, "eval_async": False}
 
 

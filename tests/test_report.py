@@ -194,7 +194,7 @@ def test_subgoal_picture_over_training_from_snapshots(tmp_path):
     subprocess.run(py + ["collect", "--env", "pick", "-n", "3", "--out", str(demos)], check=True, capture_output=True)
     subprocess.run(py + ["train", "--algo", "pear-bc", "--env", "pick", "--steps", "150", "--demos", str(demos),
                          "--out", str(run_dir), "--set", "eval_every=50", "--set", "eval_episodes=1",
-                         "--set", "eval_train_episodes=1", "--set", "final_eval_episodes=1",
+                         "--set", "eval_train_episodes=1", "--set", "final_eval_episodes=1", "--set", "final_eval_train_episodes=1",
                          "--set", "updates_per_episode=2", "--set", "hidden=64,64", "--set", "relabel=adaptive"],
                    check=True, capture_output=True, env=env)
     snapshots = sorted(p.name for p in (run_dir / "snapshots").iterdir())

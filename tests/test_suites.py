@@ -24,7 +24,7 @@ env = "pick"
 algo = "pear-bc"
 variant = "tiny"
 demos = "pick_two"
-set = { steps = 50, eval_episodes = 1, eval_train_episodes = 1, final_eval_episodes = 1, updates_per_episode = 2, batch_size = 32 }
+set = { steps = 50, eval_episodes = 1, eval_train_episodes = 1, final_eval_episodes = 1, final_eval_train_episodes = 1, updates_per_episode = 2, batch_size = 32 }
 
 [demos.pick_two]
 env = "pick"

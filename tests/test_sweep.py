@@ -22,7 +22,7 @@ from pear.workflows.sweep import LOCK, MARKER, Job, job_state, parse_seeds, run_
 
 ENVS, ALGOS, SEEDS = ("pick", "bin"), ("pear-bc", "pear-irl"), (0, 1)
 SMOKE = ["--steps", "50", "--set", "eval_episodes=1", "--set", "eval_train_episodes=1", "--set",
-         "final_eval_episodes=1", "--set", "updates_per_episode=2", "--set", "batch_size=32"]
+         "final_eval_episodes=1", "--set", "final_eval_train_episodes=1", "--set", "updates_per_episode=2", "--set", "batch_size=32"]
 ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
 
 

@@ -513,3 +513,15 @@ def test_tensorboard_without_the_package_is_one_line(demos, tmp_path, monkeypatc
     assert cli(["train", "--algo", "pear-bc", "--env", ENV, "--demos", str(demos), "--out", str(tmp_path / "r"),
                 "--tensorboard", str(tmp_path / "tb"), *as_sets(SMALL)]) == 2
     assert capsys.readouterr().err.strip() == "error: --tensorboard needs TensorBoard: pip install 'pear-hrl[tensorboard]'"
+
+
+def test_the_final_row_holds_both_protocols(demos, tmp_path):
+    """The final row evaluates final_eval_train_episodes train configurations (the authors' protocol) beside the
+    held-out ones, the grid rows eval_train_episodes; 0 takes the grid's number; the cpu preset asks for 100."""
+    assert resolve("pear-bc", "maze", "cpu").eval.final_train_episodes == 100
+    assert resolve("pear-bc", "kitchen", "cpu").eval.final_train_episodes == 1  # the authors' kitchen: one start
+    for final_train, expected in ((5, 5), (0, SMALL["eval_train_episodes"])):
+        rows = Trainer(_cfg("pear-bc", demos, final_eval_train_episodes=final_train), tmp_path / str(final_train)).run()
+        grid, final = [r for r in rows if not r.get("final")], rows[-1]
+        assert final["final"] and (final["test_episodes"], final["train_episodes"]) == (SMALL["final_eval_episodes"], expected)
+        assert {r["train_episodes"] for r in grid} == {SMALL["eval_train_episodes"]}

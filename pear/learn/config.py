@@ -141,6 +141,9 @@ class EvalConfig:
                             le=SPLIT_SIZE)
     final_episodes: int = _f(100, "test-split configurations of the final evaluation", flat="final_eval_episodes",
                             ge=1, le=SPLIT_SIZE)
+    final_train_episodes: int = _f(0, "train-split configurations of the final evaluation (100: the authors' "
+                                   "protocol); 0: as many as a grid evaluation's", flat="final_eval_train_episodes",
+                                   ge=0, le=SPLIT_SIZE)
     fork: bool = _f(True, "grid evaluations in a forked child at nice 19 while training goes on (Linux); same "
                     "metrics", flat="eval_async")
     snapshots: bool = _f(True, "save the policy's weights at every evaluation (snapshots/step_<env_steps>.pt)")

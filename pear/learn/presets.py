@@ -34,11 +34,12 @@ PRESETS: dict[str, dict[str, Any]] = {
     # the paper's networks and the authors' optimisation settings (SPEC §4)
     "paper": {"hidden": (512, 512, 512), "batch_size": 1024, "expert_fraction": 0.125, "gamma": 0.99, "tau": 0.2,
               "alpha": 0.05, "lr": 1e-3, "buffer_size": 1_000_000, "updates_per_episode": 10, "rl_scale": 0.001,
-              "action_l2": 0.001, "relabel_window": -1},
+              "action_l2": 0.001, "relabel_window": -1, "final_eval_train_episodes": 100},
     # small networks that learn within minutes on 2 CPU cores; bf16 "auto": on where the CPU multiplies bf16
     # natively; the RL actor loss divided by mean |Q| with psi ten times the paper's keeps imitation's weight
     "cpu": {"hidden": (256, 256), "batch_size": 256, "gamma": 0.98, "tau": 0.05, "rl_scale": 0.001,
-            "q_normalize": True, "updates_per_episode": 20, "bf16": "auto", "actor_avg": 0.001, "psi": 0.05},
+            "q_normalize": True, "updates_per_episode": 20, "bf16": "auto", "actor_avg": 0.001, "psi": 0.05,
+            "final_eval_train_episodes": 100},
 }
 
 #: the cpu preset per environment (each version its own), over the paper's p and Q_thresh (it sets its own
@@ -58,7 +59,7 @@ CPU_ENV: dict[str, dict[str, Any]] = {
     # the authors' kitchen trains from one start: one train episode tells a deterministic policy's success
     # there; its 289-step episodes get 200 gradient updates each (why: docs/learning.md)
     "kitchen": {"steps": 60_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 1,
-                "updates_per_episode": 200},
+                "final_eval_train_episodes": 1, "updates_per_episode": 200},
     "maze-v0": {"steps": 150_000, "eval_every": 15_000, "eval_episodes": 30, "eval_train_episodes": 10, "psi": 0.01,
                 "relabel_normalize": False, "q_thresh": -13.0, "rl_scale": 0.1, "bf16": False, "augment": "dihedral"},
     "rope-v0": {"steps": 40_000, "eval_every": 4_000, "repopulate_every": 10_000},

@@ -37,7 +37,7 @@ from pear.outputs import OutputLock, remove_stale_in
 from pear.splits import SPLIT_SIZE
 
 #: the fields of a metrics row that its evaluation fills in
-EVAL_KEYS = ("test_success", "test_episodes", "train_success", "nonstationarity")
+EVAL_KEYS = ("test_success", "test_episodes", "train_success", "train_episodes", "nonstationarity")
 
 
 def load_demos(cfg: TrainConfig) -> list[DemoArrays]:
@@ -189,9 +189,13 @@ class Trainer:
         """The evaluation of a metrics row (:data:`EVAL_KEYS`): the agent as it is now, on fixed configurations."""
         cfg = self.cfg
         test = evaluate(self.eval_env, self.agent, "test", cfg.eval.final_episodes if final else cfg.eval.episodes)
-        train = evaluate(self.eval_env, self.agent, "train", cfg.eval.train_episodes)
+        # the final row holds both protocols: held-out test configurations and, as the authors' code measured
+        # success, the train configurations
+        train = evaluate(self.eval_env, self.agent, "train",
+                         (cfg.eval.final_train_episodes or cfg.eval.train_episodes) if final else cfg.eval.train_episodes)
         return {"test_success": test["success"], "test_episodes": test["episodes"],
-                "train_success": train["success"], "nonstationarity": test["nonstationarity"]}
+                "train_success": train["success"], "train_episodes": train["episodes"],
+                "nonstationarity": test["nonstationarity"]}
 
     def _grid_row(self, final: bool) -> dict[str, Any]:
         """A metrics row's training side (counters, mean losses since the last row, timing); its

@@ -147,7 +147,7 @@ def env_label(path: Path, env: str) -> str:
 #: config fields that do not change what is learned, so seeds pool across them (bf16 autocast: docs/learning.md);
 #: every other field that differs from the preset names a variant
 NOT_VARIANT = frozenset({"seed", "demos", "threads", "bf16", "eval_every", "eval_episodes", "eval_train_episodes",
-                         "final_eval_episodes", "snapshots", "eval_async"})
+                         "final_eval_episodes", "final_eval_train_episodes", "snapshots", "eval_async"})
 
 
 def demo_diffs(path: Path, env: str) -> list[str]:
