@@ -262,7 +262,7 @@ def find_runs(roots: Iterable[str | Path]) -> list[Run]:
 
 
 #: end-of-training success of the paper's own curves, read by eye (about +-0.03) from the authors' plots
-#: (SPEC §6); "≈0" entered as 0. Bin and kitchen are train success (the authors had no test rollouts there)
+#: (SPEC §6); "≈0" entered as 0. Bin, kitchen and the maze are train success (PAPER_TRAIN_PROTOCOL)
 PAPER_SUCCESS: dict[str, dict[str, float]] = {
     "maze": {"pear-irl": 0.84, "pear-bc": 0.57, "rpl": 0.51, "hac": 0.69, "raps": 0.82,
              "dac": 0.0, "hier": 0.0, "hier-neg": 0.0, "flat": 0.0},
@@ -277,8 +277,9 @@ PAPER_SUCCESS: dict[str, dict[str, float]] = {
     "kitchen": {"pear-irl": 0.63, "pear-bc": 0.67, "rpl": 0.11, "hac": 0.0, "raps": 0.0,
                 "dac": 0.0, "hier": 0.0, "hier-neg": 0.0, "flat": 0.0},
 }
-#: the envs whose paper numbers are train success (the authors had no held-out rollouts there)
-PAPER_TRAIN_PROTOCOL = frozenset({"bin", "kitchen"})
+#: the envs whose paper numbers are train success: the authors had no held-out rollouts on bin and kitchen, and
+#: their maze curve evaluated 5 deterministic episodes an epoch on its training layouts (their rollout code)
+PAPER_TRAIN_PROTOCOL = frozenset({"bin", "kitchen", "maze"})
 
 
 def paper_success(env: str, algo: str) -> float | None:
