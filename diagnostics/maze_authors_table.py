@@ -81,13 +81,14 @@ def main_table(runs: list[Run], diag: Path) -> str:
 
 
 def switch_table(runs: list[Run]) -> str:
-    """PEAR-IRL with the low level's full-episode copy (its 150k runs) against without (the 473k runs' first
-    150k, the same config but for the loop's end), seed by seed: success at 150k and the mean of the grid up
+    """PEAR-IRL with the low level's full-episode copy (its 150k runs; its 473k runs are rows of the main table)
+    against without (the 473k runs' first 150k, the same config but for the loop's end), seed by seed: success at 150k and the mean of the grid up
     to it, both from 30 held-out layouts an evaluation (the 150k runs' last point has 100)."""
     def flag(r: Run) -> bool:
         return bool(read_json(r.path / CONFIG).get("replay", {}).get("low_full_episode", False))
 
-    arms = {"on (the authors' code)": [r for r in runs if r.algo.startswith("pear-irl") and flag(r)],
+    arms = {"on (the authors' code)": [r for r in runs if r.algo.startswith("pear-irl") and flag(r)
+                                       and r.rows[-1]["env_steps"] < PAPER_STEPS],
             "off (segments and subgoal rows only)": [r for r in runs if r.algo.split("+")[0] == "pear-irl"
                                                      and not flag(r) and r.rows[-1]["env_steps"] >= PAPER_STEPS]}
     lines = ["| low level's full-episode copy | held-out at 150k | mean held-out over the grid to 150k | train at 150k "
