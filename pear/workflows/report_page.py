@@ -23,7 +23,7 @@ h1 { font-size: 1.5em; margin: 18px 0 4px; } h2 { font-size: 1.2em; margin-top: 
 h3 { font-size: 1.05em; margin: 14px 0 4px; }
 table { border-collapse: collapse; font-size: 13px; margin: 8px 0; } th, td { padding: 3px 7px; border-bottom: 1px solid #eee; vertical-align: top; }
 th { text-align: left; background: #f6f6f6; font-weight: 600; } td.n { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
-table.grid { font-size: 12.5px; } table.grid td { font-variant-numeric: tabular-nums; white-space: nowrap; }
+table.grid { font-size: 12.5px; } table.grid td { font-variant-numeric: tabular-nums; white-space: normal; overflow-wrap: normal; }
 table.grid th { font-size: 12px; white-space: normal; min-width: 6em; max-width: 10em; } table.grid td.name { white-space: normal; min-width: 5em; max-width: 16em; }
 table.grid td b { color: #000; } .sub { display: block; font-size: 11px; color: #666; } .few, .few .sub { color: #9a9a9a; }
 tr.part td { background: #fafafa; color: #555; font-size: 12px; font-style: italic; }
