@@ -294,10 +294,10 @@ def paper_success(env: str, algo: str) -> float | None:
 
 
 #: which cut the paper's numbers come from, said wherever they stand beside a PEAR row
-PAPER_NOTE = ("the paper's number (its PEAR curves' end, read by eye, ±0.03; † train success, the paper had no "
-              "held-out rollouts there) stands beside every cut of PEAR: the paper's text cuts adaptively without "
-              "a cap, the authors' code, which made its curves, caps each segment at c steps (\"window c "
-              "(authors' code)\")")
+PAPER_NOTE = ("the paper's number (its PEAR curves' end, read by eye, ±0.03; † train success: the authors "
+              "evaluated on training configurations there) stands beside every cut of PEAR: the paper's text cuts "
+              "adaptively without a cap, the authors' code, which made its curves, caps each segment at c steps "
+              "(\"window c (authors' code)\")")
 
 
 def paper_envs() -> list[str]:
