@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The authors' maze's diagnostics, after its campaign (suites/maze-authors.toml): the authors' protocol (100 train
-# layouts) for every finished 473k run, and the level swap on seed 0 of each PEAR run, into
+# layouts) for every finished 473k run whose final row lacks it (runs made before `final_eval_train_episodes`),
+# and the level swap on seed 0 of each PEAR run, into
 # results/diagnostics/maze-authors/ (each file written complete or not at all, skipped where it exists); then
 # its table (diagnostics/maze_authors_table.py).
 #
@@ -11,11 +12,15 @@ runs=${1:?usage: maze_authors.sh RUNS_DIR}
 out=results/diagnostics/maze-authors
 mkdir -p "$out"
 shopt -s nullglob
-finished=()
-for dir in "$runs"/*-maze-473k-s* "$runs"/*-maze-paper-s*; do  # gathered by the campaign: finished
-  [ -d "results/maze-authors/$(basename "$dir")" ] && finished+=("$(basename "$dir")")
+finished=(); train10=()
+for dir in "$runs"/*-maze-473k-s* "$runs"/*-maze-full-episode-473k-s* "$runs"/*-maze-paper-s*; do
+  run=$(basename "$dir")
+  [ -d "results/maze-authors/$run" ] || continue  # gathered by the campaign: finished
+  finished+=("$run")
+  tail -n 1 "results/maze-authors/$run/metrics.jsonl" | .venv/bin/python -c \
+    'import json, sys; sys.exit(json.loads(sys.stdin.read()).get("train_episodes", 0) >= 100)' && train10+=("$run")
 done
-[ ${#finished[@]} -eq 0 ] || bash diagnostics/authors_protocol.sh "$runs" "$out" "${finished[@]}"
+[ ${#train10[@]} -eq 0 ] || bash diagnostics/authors_protocol.sh "$runs" "$out" "${train10[@]}"
 for run in "${finished[@]}"; do
   case $run in pear-irl-*-s0|pear-bc-*-s0) ;; *) continue ;; esac
   dest="$out/level_swap_$run.json"

@@ -50,6 +50,11 @@ def at(run: Run, steps: int, key: str) -> float | None:
 
 
 def train100(diag: Path, run: Run) -> float | None:
+    """Success on the 100 train layouts: the run's final row where it holds 100 (runs made with
+    ``final_eval_train_episodes``), else ``train100_RUN.json`` (diagnostics/authors_protocol.sh)."""
+    last = run.rows[-1]
+    if last.get("final") and last.get("train_episodes", 0) >= 100 and last.get("train_success") is not None:
+        return float(last["train_success"])
     path = diag / f"train100_{run.path.name}.json"
     return float(json.loads(path.read_text())["success"]) if path.exists() else None
 
@@ -80,24 +85,33 @@ def main_table(runs: list[Run], diag: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
-def switch_table(runs: list[Run]) -> str:
-    """PEAR-IRL with the low level's full-episode copy (its 150k runs; its 473k runs are rows of the main table)
-    against without (the 473k runs' first 150k, the same config but for the loop's end), seed by seed: success at 150k and the mean of the grid up
-    to it, both from 30 held-out layouts an evaluation (the 150k runs' last point has 100)."""
-    def flag(r: Run) -> bool:
-        return bool(read_json(r.path / CONFIG).get("replay", {}).get("low_full_episode", False))
+def full_episode(r: Run) -> bool:
+    """Whether the run's low level took the full-episode copy (the authors' code)."""
+    return bool(read_json(r.path / CONFIG).get("replay", {}).get("low_full_episode", False))
 
-    arms = {"on (the authors' code)": [r for r in runs if r.algo.startswith("pear-irl") and flag(r)
-                                       and r.rows[-1]["env_steps"] < PAPER_STEPS],
-            "off (segments and subgoal rows only)": [r for r in runs if r.algo.split("+")[0] == "pear-irl"
-                                                     and not flag(r) and r.rows[-1]["env_steps"] >= PAPER_STEPS]}
-    lines = ["| low level's full-episode copy | held-out at 150k | mean held-out over the grid to 150k | train at 150k "
-             "(10) | seeds |", "|---|---|---|---|---|"]
+
+def switch_table(runs: list[Run], diag: Path, steps: int = 150_000) -> str:
+    """PEAR-IRL with the low level's full-episode copy against without, at ``steps``. At 150k the on arm is
+    the 150k runs and the off arm the 473k runs' first 150k (the same config but for the loop's end): success
+    at 150k and the mean of the grid up to it (30 held-out layouts an evaluation), train on 10. At 473k both
+    arms are 473k runs: the final held-out evaluation (100 layouts), the grid's mean over the whole run, and
+    the authors' protocol (100 train layouts)."""
+    final = steps >= PAPER_STEPS
+    plain = [r for r in runs if r.algo.split("+")[0] == "pear-irl" and r.rows[-1]["env_steps"] >= PAPER_STEPS]
+    arms = {"on (the authors' code)": [r for r in runs if r.algo.startswith("pear-irl") and full_episode(r)
+                                       and (r.rows[-1]["env_steps"] >= PAPER_STEPS) == final],
+            "off (segments and subgoal rows only)": [r for r in plain if not full_episode(r)]}
+    k = f"{steps // 1000}k"
+    head = (f"held-out at {k} (100) | mean held-out over the whole run's grid | train at {k} (100, the authors' "
+            "protocol)") if final else f"held-out at {k} | mean held-out over the grid to {k} | train at {k} (10)"
+    lines = [f"| low level's full-episode copy | {head} | seeds |",
+             "|---|---|---|---|---|"]
     for name, g in arms.items():
         g = sorted(g, key=lambda r: r.seed)
-        grid = [float(np.mean([row["test_success"] for row in r.rows if row["env_steps"] <= 150_100])) for r in g]
-        lines.append(f"| {name} | {cell(values(g, lambda r: at(r, 150_000, 'test_success')))} | {cell(grid)} | "
-                     f"{cell(values(g, lambda r: at(r, 150_000, 'train_success')))} | "
+        grid = [float(np.mean([row["test_success"] for row in r.rows if row["env_steps"] <= steps + 100])) for r in g]
+        test = [r.final() for r in g] if final else values(g, lambda r: at(r, steps, "test_success"))
+        train = values(g, lambda r: train100(diag, r)) if final else values(g, lambda r: at(r, steps, "train_success"))
+        lines.append(f"| {name} | {cell(test)} | {cell(grid)} | {cell(train)} | "
                      f"{', '.join(str(r.seed) for r in g) or '–'} |")
     return "\n".join(lines) + "\n"
 
@@ -132,7 +146,8 @@ def main() -> None:
     args = parser.parse_args()
     runs = [load_run(p.parent) for p in sorted(args.runs.glob(f"*/{CONFIG}"))]
     text = (main_table(runs, args.diagnostics) + "\nThe low level's full-episode copy, PEAR-IRL at 150k:\n\n"
-            + switch_table(runs) + "\nLevel swap, 30 held-out layouts at 473k:\n\n" + swap_table(args.diagnostics))
+            + switch_table(runs, args.diagnostics) + "\nAnd at 473k:\n\n"
+            + switch_table(runs, args.diagnostics, PAPER_STEPS) + "\nLevel swap, 30 held-out layouts at 473k:\n\n" + swap_table(args.diagnostics))
     if args.out is None:
         print(text, end="")
     else:

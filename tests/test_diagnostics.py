@@ -79,8 +79,9 @@ def test_reach_profile_counts_every_start_state_and_matches_the_relabelers_score
 
 def test_the_authors_maze_table_reads_both_protocols_and_the_curves_from_the_run_folders(run, tmp_path):
     """diagnostics/maze_authors_table.py: a row per method over the runs that reached 473k (final held-out, the
-    train100 JSONs, the grid at 150k and 300k), the switch's arms (the 150k runs with the full-episode copy,
-    the 473k runs' first 150k without), nothing from a run that stopped short."""
+    train100 JSONs or a final row of 100 train episodes, the grid at 150k and 300k), the switch's arms at 150k
+    (the 150k runs with the full-episode copy, the 473k runs' first 150k without) and at 473k, nothing from a
+    run that stopped short."""
     _, folder = run
     table = _diagnostic("maze_authors_table")
     runs_dir, diag = tmp_path / "runs", tmp_path / "diag"
@@ -103,11 +104,17 @@ def test_the_authors_maze_table_reads_both_protocols_and_the_curves_from_the_run
                                      {"env_steps": 473_000, "test_success": final, "final": True}], train=train)
     make("short-s0", 0, [{"env_steps": 0, "test_success": 0.0}, {"env_steps": 150_000, "test_success": 0.9,
                                                                   "train_success": 1.0, "final": True}], True)
+    make("long-full-s0", 0, [{"env_steps": 0, "test_success": 0.2, "train_success": 0.0},
+                             {"env_steps": 473_000, "test_success": 0.6, "train_success": 0.95, "train_episodes": 100,
+                              "final": True}], True)
     runs = [table.load_run(p) for p in sorted(runs_dir.iterdir())]
-    main = table.main_table(runs, diag).splitlines()
+    main = [line for line in table.main_table(runs, diag).splitlines() if "0.95" not in line]
     assert len(main) == 3 and main[2].split(" | ")[1:5] == [
         "0.70 (0.60–0.80) ×2", "0.80 (0.70–0.90) ×2", "0.30 (0.20–0.40) ×2 / 0.50 (0.50–0.50) ×2",
         "0.50 (0.50–0.50) ×2 / 0.60 (0.60–0.60) ×2"]
-    on, off = table.switch_table(runs).splitlines()[2:]
+    on, off = table.switch_table(runs, diag).splitlines()[2:]
     assert on.split(" | ")[1:] == ["0.90 ×1", "0.45 ×1", "1.00 ×1", "0 |"]
     assert off.split(" | ")[1:] == ["0.30 (0.20–0.40) ×2", "0.15 (0.10–0.20) ×2", "0.50 (0.50–0.50) ×2", "0, 1 |"]
+    on, off = table.switch_table(runs, diag, 473_000).splitlines()[2:]
+    assert on.split(" | ")[1:] == ["0.60 ×1", "0.40 ×1", "0.95 ×1", "0 |"]
+    assert off.split(" | ")[1:] == ["0.70 (0.60–0.80) ×2", "0.38 (0.32–0.43) ×2", "0.80 (0.70–0.90) ×2", "0, 1 |"]
