@@ -54,6 +54,19 @@ def test_both_mazes_are_one_task_with_the_papers_values():
         resolve("raps", name)  # the maze has primitives in both versions
 
 
+def test_the_authors_maze_gives_pears_low_level_the_full_episode_copy_and_no_other_algo():
+    """The cpu preset's PEAR on the authors' maze copies each whole episode into the low level's data, as the
+    authors' code did (measured there); the appendix maze, the paper preset and the other algorithms keep it
+    off, and a flat algorithm could not take it at all."""
+    for algo in ("pear-irl", "pear-bc", "pear-irl-no-margin", "pear-bc-no-margin"):
+        assert resolve(algo, "maze").replay.low_full_episode
+        assert not resolve(algo, "maze-v0").replay.low_full_episode
+        assert not resolve(algo, "maze", "paper").replay.low_full_episode
+    for algo in ("rpl", "hac", "flat", "bc", "raps"):
+        assert not resolve(algo, "maze").replay.low_full_episode
+    assert not resolve("pear-irl", "maze", overrides={"low_full_episode": False}).replay.low_full_episode
+
+
 def test_run_folders_without_an_env_id_are_of_the_former_version(tmp_path):
     old = RESULTS / "paper-table" / "pear-irl-rope-v0-s0"
     run = tmp_path / "old"

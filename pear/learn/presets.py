@@ -79,10 +79,15 @@ CPU_ENV_IL: dict[tuple[str, str], dict[str, Any]] = {
 CPU_ALGO: dict[str, dict[str, Any]] = {
     algo: {"relabel": "single"} for algo in ("pear-irl", "pear-bc", "pear-irl-no-margin", "pear-bc-no-margin")}
 
+#: the cpu preset per (environment, algorithm), last: on the authors' maze PEAR's low level also learns each
+#: whole episode and each demo under its final goal, as the authors' code did (why: docs/learning.md, "Presets")
+CPU_ENV_ALGO: dict[tuple[str, str], dict[str, Any]] = {
+    ("maze", algo): {"low_full_episode": True} for algo in CPU_ALGO}
+
 
 def preset_values(preset: str, algo: str, env: str, il: str, builds_once: bool) -> dict[str, Any]:
     """The values a preset sets on one env: its own (PRESETS), then the paper's per-env ones (all of them for
-    ``paper``; only p and Q_thresh for ``cpu``, which then adds CPU_ENV, CPU_ENV_IL and CPU_ALGO). An
+    ``paper``; only p and Q_thresh for ``cpu``, which then adds CPU_ENV, CPU_ENV_IL, CPU_ALGO and CPU_ENV_ALGO). An
     algorithm that builds D_g once (``builds_once``) keeps p = 0."""
     values = dict(PRESETS[preset])
     paper = dict(PAPER_ENV.get(family(env), {}))
@@ -95,6 +100,7 @@ def preset_values(preset: str, algo: str, env: str, il: str, builds_once: bool) 
         values.update(CPU_ENV.get(env, {}))
         values.update(CPU_ENV_IL.get((env, il), {}))
         values.update(CPU_ALGO.get(algo, {}))
+        values.update(CPU_ENV_ALGO.get((env, algo), {}))
     return values
 
 
