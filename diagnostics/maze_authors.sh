@@ -14,12 +14,10 @@ mkdir -p "$out"
 shopt -s nullglob
 finished=(); train10=()
 for dir in "$runs"/*-maze-473k-s* "$runs"/*-maze-full-episode-473k-s* "$runs"/*-maze-paper-s*; do
-  run=$(basename "$dir")
-  [ -d "results/maze-authors/$run" ] || continue  # gathered by the campaign: finished
-  finished+=("$run")
-  tail -n 1 "results/maze-authors/$run/metrics.jsonl" | .venv/bin/python -c \
-    'import json, sys; sys.exit(json.loads(sys.stdin.read()).get("train_episodes", 0) >= 100)' && train10+=("$run")
+  [ -d "results/maze-authors/$(basename "$dir")" ] && finished+=("$(basename "$dir")")  # gathered: finished
 done
+[ ${#finished[@]} -eq 0 ] || mapfile -t train10 < <(.venv/bin/python diagnostics/maze_authors_table.py \
+  --lacking-train100 "${finished[@]}")
 [ ${#train10[@]} -eq 0 ] || bash diagnostics/authors_protocol.sh "$runs" "$out" "${train10[@]}"
 for run in "${finished[@]}"; do
   case $run in pear-irl-*-s0|pear-bc-*-s0) ;; *) continue ;; esac

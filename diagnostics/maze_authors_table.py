@@ -49,12 +49,20 @@ def at(run: Run, steps: int, key: str) -> float | None:
     return float(rows[0][key]) if rows else None
 
 
-def train100(diag: Path, run: Run) -> float | None:
-    """Success on the 100 train layouts: the run's final row where it holds 100 (runs made with
-    ``final_eval_train_episodes``), else ``train100_RUN.json`` (diagnostics/authors_protocol.sh)."""
+def final_train100(run: Run) -> float | None:
+    """The final row's success on the train layouts where it holds 100 of them (runs made with
+    ``final_eval_train_episodes``); None for older runs, which need diagnostics/authors_protocol.sh."""
     last = run.rows[-1]
     if last.get("final") and last.get("train_episodes", 0) >= 100 and last.get("train_success") is not None:
         return float(last["train_success"])
+    return None
+
+
+def train100(diag: Path, run: Run) -> float | None:
+    """Success on the 100 train layouts: the run's final row where it holds them, else ``train100_RUN.json``."""
+    own = final_train100(run)
+    if own is not None:
+        return own
     path = diag / f"train100_{run.path.name}.json"
     return float(json.loads(path.read_text())["success"]) if path.exists() else None
 
@@ -143,7 +151,14 @@ def main() -> None:
     parser.add_argument("--diagnostics", type=Path, default=Path("results/diagnostics/maze-authors"),
                         help="train100_RUN.json, level_swap_RUN.json and goal_subgoals_RUN.json")
     parser.add_argument("--out", type=Path, default=None, help="write the tables here (default: print them)")
+    parser.add_argument("--lacking-train100", nargs="+", metavar="RUN", default=None,
+                        help="print instead which of these runs (folders of --runs) lack 100 train layouts in "
+                             "their final row")
     args = parser.parse_args()
+    if args.lacking_train100 is not None:
+        print("".join(f"{name}\n" for name in args.lacking_train100
+                      if final_train100(load_run(args.runs / name)) is None), end="")
+        return
     runs = [load_run(p.parent) for p in sorted(args.runs.glob(f"*/{CONFIG}"))]
     text = (main_table(runs, args.diagnostics) + "\nThe low level's full-episode copy, PEAR-IRL at 150k:\n\n"
             + switch_table(runs, args.diagnostics) + "\nAnd at 473k:\n\n"

@@ -108,6 +108,7 @@ def test_the_authors_maze_table_reads_both_protocols_and_the_curves_from_the_run
                              {"env_steps": 473_000, "test_success": 0.6, "train_success": 0.95, "train_episodes": 100,
                               "final": True}], True)
     runs = [table.load_run(p) for p in sorted(runs_dir.iterdir())]
+    assert [table.final_train100(r) for r in runs] == [0.95, None, None, None]  # long-full, long-s0, long-s1, short
     main = [line for line in table.main_table(runs, diag).splitlines() if "0.95" not in line]
     assert len(main) == 3 and main[2].split(" | ")[1:5] == [
         "0.70 (0.60–0.80) ×2", "0.80 (0.70–0.90) ×2", "0.30 (0.20–0.40) ×2 / 0.50 (0.50–0.50) ×2",
