@@ -105,10 +105,11 @@ def switch_table(runs: list[Run], diag: Path, steps: int = 150_000) -> str:
     arms are 473k runs: the final held-out evaluation (100 layouts), the grid's mean over the whole run, and
     the authors' protocol (100 train layouts)."""
     final = steps >= PAPER_STEPS
-    plain = [r for r in runs if r.algo.split("+")[0] == "pear-irl" and r.rows[-1]["env_steps"] >= PAPER_STEPS]
-    arms = {"on (the authors' code)": [r for r in runs if r.algo.startswith("pear-irl") and full_episode(r)
+    irl = [r for r in runs if r.algo.split("+")[0] == "pear-irl"]  # not pear-irl-no-margin
+    arms = {"on (the authors' code)": [r for r in irl if full_episode(r)
                                        and (r.rows[-1]["env_steps"] >= PAPER_STEPS) == final],
-            "off (segments and subgoal rows only)": [r for r in plain if not full_episode(r)]}
+            "off (segments and subgoal rows only)": [r for r in irl if not full_episode(r)
+                                                     and r.rows[-1]["env_steps"] >= PAPER_STEPS]}
     k = f"{steps // 1000}k"
     head = (f"held-out at {k} (100) | mean held-out over the whole run's grid | train at {k} (100, the authors' "
             "protocol)") if final else f"held-out at {k} | mean held-out over the grid to {k} | train at {k} (10)"
