@@ -77,9 +77,10 @@ def main_table(runs: list[Run], diag: Path) -> str:
     for r in runs:
         if r.rows[-1]["env_steps"] >= PAPER_STEPS and r.rows[-1].get("final"):
             groups.setdefault(r.algo, []).append(r)
+    # the grid's layouts per evaluation: 30 held-out and 10 train in the cpu preset, 50 and 20 in the paper's
     lines = ["| method | held-out test, 100 layouts | train, 100 layouts (the authors' protocol) | ours at 150k: "
-             "held-out 30 / train 10 | ours at 300k: held-out 30 / train 10 | paper | the authors' curve at 150k "
-             "/ 473k |", "|---|---|---|---|---|---|---|"]
+             "held-out / train (the grid) | ours at 300k: held-out / train (the grid) | paper | the authors' curve "
+             "at 150k / 473k |", "|---|---|---|---|---|---|---|"]
     for label in sorted(groups, key=paper_order):
         g = sorted(groups[label], key=lambda r: r.seed)
         base = label.split("+")[0]
@@ -105,7 +106,8 @@ def switch_table(runs: list[Run], diag: Path, steps: int = 150_000) -> str:
     arms are 473k runs: the final held-out evaluation (100 layouts), the grid's mean over the whole run, and
     the authors' protocol (100 train layouts)."""
     final = steps >= PAPER_STEPS
-    irl = [r for r in runs if r.algo.split("+")[0] == "pear-irl"]  # not pear-irl-no-margin
+    # the cpu preset's PEAR-IRL: not pear-irl-no-margin, nor a paper-preset run (labelled +preset=paper)
+    irl = [r for r in runs if r.algo.split("+")[0] == "pear-irl" and "+preset=" not in r.algo]
     arms = {"on (the authors' code)": [r for r in irl if full_episode(r)
                                        and (r.rows[-1]["env_steps"] >= PAPER_STEPS) == final],
             "off (segments and subgoal rows only)": [r for r in irl if not full_episode(r)
