@@ -17,6 +17,7 @@ import torch
 
 from pear.data.hdf5 import describe
 from pear.errors import UsageError
+from pear.learn.agents import Level, _Rollout
 from pear.learn.algos import ALGOS
 from pear.learn.buffers import mix
 from pear.learn.presets import resolve
@@ -525,3 +526,29 @@ def test_the_final_row_holds_both_protocols(demos, tmp_path):
         grid, final = [r for r in rows if not r.get("final")], rows[-1]
         assert final["final"] and (final["test_episodes"], final["train_episodes"]) == (SMALL["final_eval_episodes"], expected)
         assert {r["train_episodes"] for r in grid} == {SMALL["eval_train_episodes"]}
+
+
+@pytest.mark.parametrize("mode", ["given", "relabelled"])
+def test_norm_goals_relabelled_gives_a_fixed_goal_the_spread_of_hers(mode):
+    """norm_goals=relabelled: the goal columns' statistics also hold the achieved goals HER relabels with, k per
+    given goal, so a task's fixed goal does not leave them at the std floor (where every relabelled goal clips)."""
+    cfg = resolve("flat", ENV, "cpu", {**SMALL, "norm_goals": mode})
+    reward = lambda ag, g: -(np.linalg.norm(ag - g, axis=-1) > 0.05).astype(np.float32)  # noqa: E731
+    level = Level(3, 2, 2, cfg.sac, cfg, 1000, reward, margin=False, il="none")
+    roll, goal = _Rollout(), np.array([1.0, -1.0])
+    ags = np.stack([np.linspace(0.0, 0.9, 11), np.zeros(11)], 1)
+    roll.start(np.zeros(3), ags[0])
+    for t in range(1, 11):
+        roll.step(goal, np.zeros(2), np.full(3, t, float), ags[t], False)
+    roll.flush(level)
+    k = cfg.replay.her_k
+    mean, std = level.norm.mean[3:].numpy(), level.norm.std[3:].numpy()
+    if mode == "given":
+        np.testing.assert_allclose(mean, goal, atol=1e-6)
+        np.testing.assert_allclose(std, level.norm.eps, atol=1e-6)  # no spread: the floor
+    else:
+        goals = np.concatenate([np.tile(goal, (10, 1))] + [ags[1:]] * k)
+        np.testing.assert_allclose(mean, goals.mean(0), atol=1e-5)
+        np.testing.assert_allclose(std, np.maximum(goals.std(0), level.norm.eps), atol=1e-5)
+        assert std.min() > 0.1
+    np.testing.assert_allclose(level.norm.mean[:3].numpy(), np.arange(10).mean(), atol=1e-5)  # obs: unweighted

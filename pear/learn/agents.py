@@ -220,6 +220,11 @@ class _Rollout:
                                      np.asarray(self.bonus, np.float32))
             if level.cfg.norm_inputs == "all":
                 level.observe_inputs(obs[:-1], goal)
+                k = level.buffer.her_k
+                if level.cfg.norm_goals == "relabelled" and k:
+                    # k relabelled goals per given one, as HER's batches hold them: where the task fixes its
+                    # goal the given goals have no spread, and every other goal would sit at the clip
+                    level.observe_inputs(np.tile(obs[:-1], (k, 1)), np.tile(np.asarray(self.ag[1:]), (k, 1)))
         self.start(self.obs[-1], self.ag[-1])
 
 

@@ -169,6 +169,8 @@ class TrainConfig:
     threads: int = _f(1, "torch intra-op threads of this run", ge=1, le=1024)
     norm_inputs: str = _f("all", "statistics of the input normalisers: all (demo and online inputs) or demos "
                           "(the demos' only, fixed)", choices=("all", "demos"))
+    norm_goals: str = _f("given", "goals in the online statistics (norm_inputs=all): given (each episode's) or "
+                         "relabelled (also the achieved goals HER relabels with)", choices=("given", "relabelled"))
     structure: StructureConfig = field(default_factory=StructureConfig)
     sac: SACConfig = field(default_factory=SACConfig)
     replay: ReplayConfig = field(default_factory=ReplayConfig)
