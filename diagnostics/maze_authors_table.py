@@ -32,6 +32,8 @@ AUTHORS_CURVE: dict[str, tuple[float, float]] = {
     "dac": (0.0, 0.0)}
 
 PAPER_STEPS = 473_000
+#: the maze suites' variants besides the full-episode copy (their runs stay out of the copy's arms)
+OTHER_VARIANTS = ("preset", "norm_goals")
 
 
 def cell(values: list[float]) -> str:
@@ -106,8 +108,9 @@ def switch_table(runs: list[Run], diag: Path, steps: int = 150_000) -> str:
     arms are 473k runs: the final held-out evaluation (100 layouts), the grid's mean over the whole run, and
     the authors' protocol (100 train layouts)."""
     final = steps >= PAPER_STEPS
-    # the cpu preset's PEAR-IRL: not pear-irl-no-margin, nor a paper-preset run (labelled +preset=paper)
-    irl = [r for r in runs if r.algo.split("+")[0] == "pear-irl" and "+preset=" not in r.algo]
+    # the cpu preset's PEAR-IRL: not pear-irl-no-margin, nor a run of the maze's other variants
+    irl = [r for r in runs if r.algo.split("+")[0] == "pear-irl"
+           and not any(f"+{field}=" in r.algo for field in OTHER_VARIANTS)]
     arms = {"on (the authors' code)": [r for r in irl if full_episode(r)
                                        and (r.rows[-1]["env_steps"] >= PAPER_STEPS) == final],
             "off (segments and subgoal rows only)": [r for r in irl if not full_episode(r)
@@ -150,7 +153,8 @@ def swap_table(diag: Path) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--runs", type=Path, default=Path("results/maze-authors"), help="the gathered run folders")
+    parser.add_argument("--runs", type=Path, nargs="+", default=[Path("results/maze-authors"), Path("results/maze-goal-norm")],
+                        help="folders of gathered run folders (the maze's suites)")
     parser.add_argument("--diagnostics", type=Path, default=Path("results/diagnostics/maze-authors"),
                         help="train100_RUN.json, level_swap_RUN.json and goal_subgoals_RUN.json")
     parser.add_argument("--out", type=Path, default=None, help="write the tables here (default: print them)")
@@ -159,10 +163,11 @@ def main() -> None:
                              "their final row")
     args = parser.parse_args()
     if args.lacking_train100 is not None:
+        where = {p.parent.name: p.parent for d in args.runs for p in d.glob(f"*/{CONFIG}")}
         print("".join(f"{name}\n" for name in args.lacking_train100
-                      if final_train100(load_run(args.runs / name)) is None), end="")
+                      if final_train100(load_run(where.get(name, args.runs[0] / name))) is None), end="")
         return
-    runs = [load_run(p.parent) for p in sorted(args.runs.glob(f"*/{CONFIG}"))]
+    runs = [load_run(p.parent) for d in args.runs for p in sorted(d.glob(f"*/{CONFIG}"))]
     text = (main_table(runs, args.diagnostics) + "\nThe low level's full-episode copy, PEAR-IRL at 150k:\n\n"
             + switch_table(runs, args.diagnostics) + "\nAnd at 473k:\n\n"
             + switch_table(runs, args.diagnostics, PAPER_STEPS) + "\nLevel swap, 30 held-out layouts at 473k:\n\n" + swap_table(args.diagnostics))

@@ -119,11 +119,13 @@ def test_the_authors_maze_table_reads_both_protocols_and_the_curves_from_the_run
     on, off = table.switch_table(runs, diag, 473_000).splitlines()[2:]
     assert on.split(" | ")[1:] == ["0.60 ×1", "0.40 ×1", "0.95 ×1", "0 |"]
     assert off.split(" | ")[1:] == ["0.70 (0.60–0.80) ×2", "0.38 (0.32–0.43) ×2", "0.80 (0.70–0.90) ×2", "0, 1 |"]
-    for name, full, field in (("nomargin-s1", True, {"algo": "pear-irl-no-margin"}), ("paper-s1", False, {"preset": "paper"})):
+    for name, full, field in (("nomargin-s1", True, {"algo": "pear-irl-no-margin"}), ("paper-s1", False, {"preset": "paper"}),
+                              ("goals-s1", True, {"norm_goals": "relabelled"})):
         make(name, 1, [{"env_steps": 473_000, "test_success": 0.1, "train_success": 0.1, "train_episodes": 100,
                         "final": True}], full)  # another algo with the copy, the paper preset without it: no arm's
         cfg = json.loads((runs_dir / name / "config.json").read_text())
         (runs_dir / name / "config.json").write_text(json.dumps({**cfg, **field}))
         runs.append(table.load_run(runs_dir / name))
-    assert runs[-2].algo.startswith("pear-irl-no-margin") and runs[-1].algo.startswith("pear-irl+preset=paper")
+    assert runs[-3].algo.startswith("pear-irl-no-margin") and runs[-2].algo.startswith("pear-irl+preset=paper")
+    assert "+norm_goals=relabelled" in runs[-1].algo
     assert table.switch_table(runs, diag, 473_000).splitlines()[2:] == [on, off]
