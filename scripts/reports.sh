@@ -13,9 +13,11 @@ cpu_pear="results/paper-table $(echo results/relabel-modes/pear-{irl,bc}-*-singl
 rope2_pear="$(echo results/rope-v2/pear-{irl,bc}-rope-s*)"
 # the authors' maze (maze-v1) at the paper's 473k env steps likewise (its 150k switch runs have their own table)
 maze1_pear="$(echo results/maze-authors/pear-{irl,bc}-maze-{,full-episode-}473k-s*)"
+# and its runs with the relabelled goals in the normalisers' statistics (norm_goals=relabelled), where they exist
+maze1_goals="$(echo results/maze-goal-norm/*-s*)"
 declare -A RUNS=(
   [paper-table]="$cpu_pear $rope2_pear $maze1_pear"
-  [baselines]="$cpu_pear $(echo results/rope-v2/*-rope-s* results/maze-authors/*-maze-{,full-episode-}473k-s*) results/baselines"
+  [baselines]="$cpu_pear $(echo results/rope-v2/*-rope-s* results/maze-authors/*-maze-{{,full-episode-}473k,paper}-s*) $maze1_goals results/baselines"
   [ablations]="$(echo results/paper-table/pear-{irl,bc}-{maze-v0,pick}-s* results/baselines/{rpl,hac,bc,flat}-{maze-v0,pick}-s*) results/ablations"
   [paper-preset]="$(echo results/paper-table/pear-{irl,bc}-pick-s*) results/paper-preset results/preset-pairs"
   [diagnostics]="results/diagnostics/cpu-preset results/diagnostics/maze results/diagnostics/pick"
