@@ -122,7 +122,7 @@ def test_the_authors_maze_table_reads_both_protocols_and_the_curves_from_the_run
     for name, full, field in (("nomargin-s1", True, {"algo": "pear-irl-no-margin"}), ("paper-s1", False, {"preset": "paper"}),
                               ("goals-s1", True, {"norm_goals": "relabelled"})):
         make(name, 1, [{"env_steps": 473_000, "test_success": 0.1, "train_success": 0.1, "train_episodes": 100,
-                        "final": True}], full)  # another algo with the copy, the paper preset without it: no arm's
+                        "final": True}], full)  # another algo, the paper preset, norm_goals: no arm's
         cfg = json.loads((runs_dir / name / "config.json").read_text())
         (runs_dir / name / "config.json").write_text(json.dumps({**cfg, **field}))
         runs.append(table.load_run(runs_dir / name))
